@@ -1,0 +1,1 @@
+"""TSSW Studio, the PySide6 editor over the ``tssw`` engine."""

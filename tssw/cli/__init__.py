@@ -1,0 +1,62 @@
+"""The ``tssw`` command line.
+
+Each subcommand lives in its own module in this package and exposes
+``register(subparsers)``, which adds an ``argparse`` sub-parser whose ``func``
+default takes the parsed namespace and returns an exit code. Modules are found
+by name, so adding a command never edits this file.
+
+Exit codes (for scripts): 0 success, 1 failure (bad input, a message was
+printed), 2 usage error, 130 cancelled by Ctrl-C.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import pkgutil
+import sys
+
+from tssw.errors import TsswError
+
+EXIT_OK = 0
+EXIT_FAILURE = 1
+EXIT_USAGE = 2
+EXIT_CANCELLED = 130
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Build the top-level parser with every subcommand module of this package."""
+    parser = argparse.ArgumentParser(
+        prog="tssw", description="Video face editing with temporal-spatial-smooth warping."
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
+        if info.name.startswith("_"):
+            continue
+        module = importlib.import_module(f"{__name__}.{info.name}")
+        module.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; return the process exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return EXIT_USAGE
+    try:
+        return int(args.func(args) or 0)
+    except KeyboardInterrupt:
+        print("\ncancelled", file=sys.stderr)
+        return EXIT_CANCELLED
+    except TsswError as exc:
+        print(f"tssw {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_FAILURE
+    except (FileNotFoundError, PermissionError, IsADirectoryError, ValueError) as exc:
+        print(f"tssw {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_FAILURE
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
