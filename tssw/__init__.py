@@ -6,6 +6,20 @@ Coordinates everywhere are ``(x, y)`` pixels, 0-based, ``x`` along columns; imag
 """
 
 from tssw.errors import Cancelled, LandmarkError, TsswError, VideoError
+from tssw.lattice import LatticeGrid, bspline_basis
+from tssw.mba import mba
+from tssw.solver import StepInfo, tssw_energy, tssw_step
 
-__all__ = ["Cancelled", "LandmarkError", "TsswError", "VideoError"]
+__all__ = [
+    "Cancelled",
+    "LandmarkError",
+    "LatticeGrid",
+    "StepInfo",
+    "TsswError",
+    "VideoError",
+    "bspline_basis",
+    "mba",
+    "tssw_energy",
+    "tssw_step",
+]
 __version__ = "0.1.0"
