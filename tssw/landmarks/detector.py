@@ -1,0 +1,178 @@
+"""Face detection and 68-point fitting with dlib (HOG frontal detector + shape predictor).
+
+The shape predictor is the 68-point model ``face-recognition-models`` ships, so nothing is
+downloaded at run time. Both dlib parts see an 8-bit grayscale image (the predictor's
+features are pixel intensities, so colour adds nothing and costs a conversion).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from tssw.errors import LandmarkError
+from tssw.landmarks.confidence import shape_plausibility
+
+#: The HOG detector scans an 80x80 window: faces smaller than this (in the image it
+#: sees, after downscaling and upsampling) are not found.
+HOG_WINDOW = 80
+
+
+@dataclass
+class Face:
+    """One detected face.
+
+    Attributes
+    ----------
+    bbox : tuple of 4 floats
+        ``(x0, y0, x1, y1)`` pixels in the input image (x1, y1 exclusive).
+    points : (68, 2) float array
+        iBUG-68 landmarks, ``(x, y)`` pixels, 0-based.
+    score : float
+        The HOG detector's score (higher is surer; about 0 at its threshold).
+    """
+
+    bbox: tuple[float, float, float, float]
+    points: np.ndarray
+    score: float
+
+    @property
+    def area(self) -> float:
+        return max(self.bbox[2] - self.bbox[0], 0.0) * max(self.bbox[3] - self.bbox[1], 0.0)
+
+
+def to_gray(image: np.ndarray) -> np.ndarray:
+    """(H, W, 3) uint8 BGR or (H, W) uint8 -> contiguous (H, W) uint8 gray."""
+    image = np.asarray(image)
+    if image.dtype != np.uint8:
+        raise ValueError(f"images must be uint8, got {image.dtype}")
+    if image.ndim == 2:
+        return np.ascontiguousarray(image)
+    if image.ndim == 3 and image.shape[2] == 3:
+        return cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+    if image.ndim == 3 and image.shape[2] == 4:
+        return cv2.cvtColor(image, cv2.COLOR_BGRA2GRAY)
+    raise ValueError(f"images must be (H, W, 3) BGR or (H, W) gray, got shape {image.shape}")
+
+
+class DlibDetector:
+    """dlib's HOG frontal face detector with the 68-point shape predictor.
+
+    Parameters
+    ----------
+    upsample : int
+        Times dlib doubles the (downscaled) image before scanning; each doubling finds
+        faces half as large and costs about 4x the time.
+    downscale_to : int or None
+        Detection runs on a copy whose longest side is at most this many pixels (the
+        landmarks are then fitted on the full-resolution image). The smallest face found is
+        about ``80 * longest_side / downscale_to / 2**upsample`` pixels wide.
+    threshold : float
+        HOG score a window needs to count as a face (dlib's default is 0).
+    """
+
+    def __init__(self, upsample: int = 0, downscale_to: int | None = 640, threshold: float = 0.0):
+        import dlib
+        import face_recognition_models
+
+        if upsample < 0 or (downscale_to is not None and downscale_to < HOG_WINDOW):
+            raise ValueError("upsample must be >= 0 and downscale_to >= 80 (or None)")
+        self.upsample = int(upsample)
+        self.downscale_to = downscale_to
+        self.threshold = float(threshold)
+        self._dlib = dlib
+        self._detector = dlib.get_frontal_face_detector()
+        path = face_recognition_models.pose_predictor_model_location()
+        try:
+            self._predictor = dlib.shape_predictor(path)
+        except RuntimeError as exc:  # a damaged install: say which file
+            raise LandmarkError(f"cannot load the dlib shape predictor {path}: {exc}") from exc
+
+    def _scan(self, gray: np.ndarray, upsample: int, threshold: float):
+        """Run the HOG detector; returns [(x0, y0, x1, y1, score)] in ``gray``'s pixels."""
+        rects, scores, _ = self._detector.run(gray, upsample, threshold)
+        return [
+            (r.left(), r.top(), r.right() + 1, r.bottom() + 1, float(s))
+            for r, s in zip(rects, scores, strict=True)
+        ]
+
+    def detect(self, image: np.ndarray) -> list[Face]:
+        """Find frontal faces and fit their 68 points.
+
+        Parameters
+        ----------
+        image : (H, W, 3) uint8 BGR or (H, W) uint8 gray
+
+        Returns
+        -------
+        list of Face, largest box first (empty when there is no face).
+        """
+        gray = to_gray(image)
+        h, w = gray.shape
+        scale = 1.0
+        small = gray
+        if self.downscale_to is not None and max(h, w) > self.downscale_to:
+            scale = self.downscale_to / max(h, w)
+            small = cv2.resize(gray, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
+        faces = []
+        for x0, y0, x1, y1, score in self._scan(small, self.upsample, self.threshold):
+            box = (x0 / scale, y0 / scale, x1 / scale, y1 / scale)
+            pts = self._fit_gray(gray, box)
+            faces.append(Face(bbox=box, points=pts, score=score))
+        faces.sort(key=lambda f: -f.area)
+        return faces
+
+    def _fit_gray(self, gray: np.ndarray, bbox) -> np.ndarray:
+        x0, y0, x1, y1 = (int(round(v)) for v in bbox)
+        rect = self._dlib.rectangle(x0, y0, max(x1 - 1, x0 + 1), max(y1 - 1, y0 + 1))
+        shape = self._predictor(gray, rect)
+        return np.array([(p.x, p.y) for p in shape.parts()], dtype=np.float64)
+
+    def fit(self, image: np.ndarray, bbox) -> tuple[np.ndarray, float]:
+        """Run the shape predictor in a given box (tracking uses a box from earlier points).
+
+        Parameters
+        ----------
+        image : (H, W, 3) uint8 BGR or (H, W) uint8 gray
+        bbox : (x0, y0, x1, y1) pixels, the box the detector would have given
+
+        Returns
+        -------
+        points : (68, 2) float array of (x, y)
+        confidence : float in [0, 1]
+            Shape plausibility only (:func:`tssw.landmarks.confidence.shape_plausibility`);
+            the tracker adds an appearance check.
+        """
+        if not np.all(np.isfinite(bbox)) or bbox[2] <= bbox[0] or bbox[3] <= bbox[1]:
+            raise ValueError(f"bbox must be finite (x0, y0, x1, y1) with x1 > x0, y1 > y0: {bbox}")
+        pts = self._fit_gray(to_gray(image), bbox)
+        return pts, shape_plausibility(pts)
+
+    def face_score(self, image: np.ndarray, bbox, floor: float = -1.0) -> float:
+        """Best HOG score near ``bbox``: evidence that a face really is there.
+
+        The region around the box (twice its size) is rescaled so the box is about 1.15 HOG
+        windows wide and scanned with a lowered threshold, so this costs a few milliseconds
+        whatever the resolution. Returns ``floor`` when no window scores above it.
+        """
+        gray = to_gray(image)
+        x0, y0, x1, y1 = bbox
+        size = max(x1 - x0, y1 - y0)
+        if not np.isfinite(size) or size < 8:
+            return floor
+        cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+        h, w = gray.shape
+        ax0, ay0 = int(max(cx - size, 0)), int(max(cy - size, 0))
+        ax1, ay1 = int(min(cx + size, w)), int(min(cy + size, h))
+        if ax1 - ax0 < 16 or ay1 - ay0 < 16:
+            return floor
+        crop = gray[ay0:ay1, ax0:ax1]
+        f = 1.15 * HOG_WINDOW / size
+        crop = cv2.resize(crop, None, fx=f, fy=f, interpolation=cv2.INTER_AREA if f < 1 else 1)
+        if min(crop.shape) < HOG_WINDOW:
+            pad = HOG_WINDOW - min(crop.shape) + 8
+            crop = cv2.copyMakeBorder(crop, pad, pad, pad, pad, cv2.BORDER_REPLICATE)
+        found = self._scan(np.ascontiguousarray(crop), 0, floor)
+        return max((s for *_, s in found), default=floor)

@@ -1,0 +1,238 @@
+"""Follow faces through a video: detect now and then, track with the previous landmarks.
+
+Per frame, each live track fits the shape predictor in a box placed from its previous
+points (the box the detector gave at the track's start, carried by the centre and size of
+the ``STABLE`` points), then scores the fit (:mod:`tssw.landmarks.confidence`). The full
+detector (on a downscaled copy) runs only when a fit degrades below ``min_confidence``,
+when no face is being tracked, or every ``every`` frames to pick up new faces. A frame
+where the chosen face is not found yields all-NaN points with confidence 0: never an
+exception, never a skipped frame.
+
+Several faces become separate tracks. Ids are given in order of size at the detection
+that found them, so track 0 is the largest face of the first frame with a face: the
+default. A face that is lost and found again near where it was lost gets its old id back.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from tssw.errors import Cancelled
+from tssw.landmarks import confidence as conf
+from tssw.landmarks.detector import DlibDetector, to_gray
+from tssw.landmarks.filters import OneEuroFilter
+from tssw.landmarks.layout import STABLE
+
+NAN68 = np.full((68, 2), np.nan)
+NAN68.setflags(write=False)
+
+
+@dataclass
+class TrackResult:
+    """The tracker's answer for one frame.
+
+    Attributes
+    ----------
+    index : int
+        Frame index (0-based, in the order frames were given).
+    points : (68, 2) float array
+        The chosen track's landmarks, ``(x, y)`` pixels; all NaN when it is not in the frame.
+    confidence : float
+        In [0, 1], 0 when there is no face (see :mod:`tssw.landmarks.confidence`).
+    track_id : int
+        The chosen track's id, -1 when no face was found for it in this frame.
+    detected : bool
+        True when the full detector ran on this frame and confirmed or (re)started the track.
+    faces : dict
+        Every track present in this frame: ``{track_id: (68, 2) points}`` (unfiltered).
+    """
+
+    index: int
+    points: np.ndarray
+    confidence: float
+    track_id: int
+    detected: bool
+    faces: dict = field(default_factory=dict)
+
+
+def _anchor(points: np.ndarray) -> tuple[np.ndarray, float]:
+    """Centre and RMS radius of the STABLE points: the frame a track's box is tied to."""
+    s = points[list(STABLE)]
+    c = s.mean(axis=0)
+    return c, float(np.sqrt(((s - c) ** 2).sum(axis=1).mean()))
+
+
+def _iou(a, b) -> float:
+    ix = max(0.0, min(a[2], b[2]) - max(a[0], b[0]))
+    iy = max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
+    inter = ix * iy
+    union = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter
+    return inter / union if union > 0 else 0.0
+
+
+class _Track:
+    def __init__(self, track_id: int, face, confidence: float):
+        self.id = track_id
+        self.calibrate(face.points, face.bbox)
+        self.points = face.points
+        self.confidence = confidence
+
+    def calibrate(self, points, bbox) -> None:
+        # The detector's box in units of the STABLE frame: lets a box be rebuilt from points
+        # in the place the shape predictor was trained to expect it.
+        c, r = _anchor(points)
+        self.box_rel = (np.asarray(bbox, dtype=np.float64) - np.r_[c, c]) / r
+
+    def box(self) -> tuple[float, float, float, float]:
+        c, r = _anchor(self.points)
+        return tuple(np.r_[c, c] + r * self.box_rel)
+
+
+class FaceTracker:
+    """Track faces through a sequence of frames.
+
+    Parameters
+    ----------
+    detector : DlibDetector or None
+        Shared detector (a new one with default settings when None).
+    every : int
+        Run the full detector at least every this many frames (>= 1).
+    track : int or None
+        Track id to report: None or 0 is the largest face of the first frame with a face.
+    min_confidence : float
+        A tracked fit below this confidence triggers a detection on that frame; if the
+        detector cannot confirm it, the face counts as lost in that frame.
+    filter : OneEuroFilter, dict or None
+        Optional temporal filter on the reported points (a dict gives OneEuroFilter
+        keyword arguments). None (the default) reports the raw fits.
+    fps : float
+        Frame rate, for the filter's time step.
+    max_faces : int
+        Detections beyond the largest ``max_faces`` are ignored (tracking cost grows with it).
+    """
+
+    def __init__(
+        self,
+        detector: DlibDetector | None = None,
+        every: int = 30,
+        track: int | None = None,
+        min_confidence: float = 0.3,
+        filter: OneEuroFilter | dict | None = None,
+        fps: float = 25.0,
+        max_faces: int = 4,
+    ):
+        if int(every) < 1:
+            raise ValueError(f"every must be >= 1, got {every}")
+        if track is not None and int(track) < 0:
+            raise ValueError(f"track must be >= 0, got {track}")
+        if not 0.0 <= min_confidence < 1.0:
+            raise ValueError("min_confidence must be in [0, 1)")
+        self.detector = detector or DlibDetector()
+        self.every = int(every)
+        self.track_id = 0 if track is None else int(track)
+        self.min_confidence = float(min_confidence)
+        if isinstance(filter, dict):
+            filter = OneEuroFilter(fps, **filter)
+        self.filter = filter
+        self.max_faces = int(max_faces)
+        self.stats = {"frames": 0, "detections": 0, "lost_frames": 0}
+
+    # -- one frame -----------------------------------------------------------------------
+    def _follow(self, gray, tr: _Track) -> None:
+        box = tr.box()
+        if not np.all(np.isfinite(box)) or box[2] - box[0] < 8:
+            tr.confidence = 0.0
+            return
+        pts, p = self.detector.fit(gray, box)
+        tr.points = pts
+        c, r = _anchor(pts)
+        box = tuple(np.r_[c, c] + r * tr.box_rel)
+        tr.confidence = conf.combine(p, self.detector.face_score(gray, box))
+
+    def _detect(self, gray, live: list[_Track], lost: dict, next_id: list[int]):
+        faces = self.detector.detect(gray)[: self.max_faces]
+        self.stats["detections"] += 1
+        unmatched = list(faces)
+        for tr in sorted(live, key=lambda t: -t.confidence):
+            if not unmatched:
+                break
+            box = tr.box()
+            best = max(unmatched, key=lambda f: _iou(f.bbox, box))
+            if _iou(best.bbox, box) < 0.3:
+                continue
+            unmatched.remove(best)
+            tr.detected = True
+            if tr.confidence < self.min_confidence:  # the tracked fit failed: restart it
+                tr.points = best.points
+                tr.calibrate(best.points, best.bbox)
+                tr.confidence = conf.combine(conf.shape_plausibility(best.points), best.score)
+        for face in unmatched:
+            c = 0.5 * (np.asarray(face.bbox[:2]) + face.bbox[2:])
+            size = face.bbox[2] - face.bbox[0]
+            old = min(lost, key=lambda k: np.linalg.norm(lost[k] - c), default=None)
+            if old is not None and np.linalg.norm(lost[old] - c) < 0.75 * size:
+                tid = old
+                del lost[old]
+            else:
+                tid = next_id[0]
+                next_id[0] += 1
+            tr = _Track(tid, face, conf.combine(conf.shape_plausibility(face.points), face.score))
+            tr.detected = True
+            live.append(tr)
+
+    def track(
+        self,
+        frames: Iterable[np.ndarray],
+        progress: Callable[[int, int | None], None] | None = None,
+        cancel=None,
+        total: int | None = None,
+    ) -> Iterator[TrackResult]:
+        """Yield one :class:`TrackResult` per frame, in order.
+
+        Parameters
+        ----------
+        frames : iterable of (H, W, 3) uint8 BGR (or (H, W) uint8 gray) frames
+        progress : callable(done, total) or None
+        cancel : object with ``is_set()`` or None; when set, raises :class:`Cancelled`
+        total : int or None, the frame count passed to ``progress``
+        """
+        live: list[_Track] = []
+        lost: dict[int, np.ndarray] = {}  # id -> centre where it was last seen
+        next_id = [0]
+        last_detection = -(10**9)
+        if self.filter is not None:
+            self.filter.reset()
+        for index, frame in enumerate(frames):
+            if cancel is not None and cancel.is_set():
+                raise Cancelled("landmark tracking was cancelled")
+            gray = to_gray(frame)
+            for tr in live:
+                tr.detected = False
+                self._follow(gray, tr)
+            weak = any(t.confidence < self.min_confidence for t in live)
+            if not live or weak or index - last_detection >= self.every:
+                self._detect(gray, live, lost, next_id)
+                last_detection = index
+            for tr in [t for t in live if t.confidence < self.min_confidence]:
+                lost[tr.id] = _anchor(tr.points)[0]
+                live.remove(tr)
+            yield self._result(index, live)
+            if progress is not None:
+                progress(index + 1, total)
+
+    def _result(self, index: int, live: list[_Track]) -> TrackResult:
+        self.stats["frames"] += 1
+        faces = {t.id: t.points.copy() for t in live}
+        chosen = next((t for t in live if t.id == self.track_id), None)
+        if chosen is None:
+            self.stats["lost_frames"] += 1
+            if self.filter is not None:
+                self.filter.reset()
+            return TrackResult(index, NAN68.copy(), 0.0, -1, False, faces)
+        pts = chosen.points.copy()
+        if self.filter is not None:
+            pts = self.filter(pts)
+        return TrackResult(index, pts, chosen.confidence, chosen.id, chosen.detected, faces)
