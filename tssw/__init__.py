@@ -9,14 +9,17 @@ from tssw.errors import Cancelled, LandmarkError, TsswError, VideoError
 from tssw.lattice import LatticeGrid, bspline_basis
 from tssw.mba import mba
 from tssw.solver import StepInfo, tssw_energy, tssw_step
+from tssw.warp import METHODS, Warper
 
 __all__ = [
     "Cancelled",
     "LandmarkError",
     "LatticeGrid",
+    "METHODS",
     "StepInfo",
     "TsswError",
     "VideoError",
+    "Warper",
     "bspline_basis",
     "mba",
     "tssw_energy",

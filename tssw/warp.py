@@ -1,0 +1,287 @@
+"""``Warper``: the per-shot warping object every mode, benchmark and the editor go through.
+
+Backward mapping (method.md): with ``Q`` the landmarks found in a frame and ``P`` where they
+should end up, the two surfaces hold ``z = Q - P`` at ``P`` and the output is
+``out(p) = in(p + f(p))``, sampled bicubically. Pixels outside the face's ROI are copied.
+"""
+
+from __future__ import annotations
+
+import time
+
+import cv2
+import numpy as np
+
+from tssw.baselines.mls import mls_field
+from tssw.baselines.tps import tps_field
+from tssw.lattice import LatticeGrid
+from tssw.mba import mba
+from tssw.motion import estimate_face_motion, transport_lattice
+from tssw.region import face_region, roi_node_mask
+from tssw.solver import tssw_step
+
+METHODS = ("tssw", "mba", "mls-rigid", "mls-similarity", "tps")
+
+
+class Warper:
+    """Warp a shot's frames so their landmarks ``Q_t`` move to the targets ``P_t``.
+
+    Parameters
+    ----------
+    height, width : int
+        Output frame size.
+    level : int, default 6
+        Finest lattice level (spacing ``min(H, W) / 2**level``).
+    alpha, beta : float
+        TSSW smoothness and feature-point weights (> 0).
+    method : {"tssw", "mba", "mls-rigid", "mls-similarity", "tps"}
+        ``tssw`` starts each shot with MBA and then steps with the temporal energy; the
+        others solve every frame alone (the baselines).
+    motion_compensation : bool
+        Move the previous lattice with the face's motion between the two frames, measured
+        by sparse optical flow on the face (``tssw.motion``), before the TSSW step.
+    rtol, maxiter : float, int
+        CG tolerance and iteration cap of the TSSW step.
+
+    Attributes
+    ----------
+    stats : dict
+        After each call: ``method``, ``points_used`` (feature points that entered the fit),
+        ``cg_iterations``, ``residual_rms`` (px, ``f(P) - z`` over the feature points),
+        ``roi`` (x0, y0, x1, y1), ``start_level``, ``motion`` (2x3 or None) and per-stage
+        times in ms (``t_solve``, ``t_surface``, ``t_remap``).
+    psi : ndarray or None
+        The current ``(2, m, n)`` lattices (lattice methods only).
+    """
+
+    def __init__(
+        self,
+        height: int,
+        width: int,
+        level: int = 6,
+        alpha: float = 0.8,
+        beta: float = 1.0,
+        method: str = "tssw",
+        motion_compensation: bool = False,
+        rtol: float = 1e-6,
+        maxiter: int = 100,
+    ):
+        if method not in METHODS:
+            raise ValueError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
+        if not (np.isfinite(alpha) and alpha > 0):
+            raise ValueError(f"alpha must be > 0, got {alpha}")
+        if not (np.isfinite(beta) and beta > 0):
+            raise ValueError(f"beta must be > 0, got {beta}")
+        self.grid = LatticeGrid(height, width, level)
+        self.height, self.width = self.grid.height, self.grid.width
+        self.alpha, self.beta = float(alpha), float(beta)
+        self.method = method
+        self.motion_compensation = bool(motion_compensation)
+        self.rtol, self.maxiter = rtol, maxiter
+        self.stats: dict = {}
+        xs = np.arange(self.width, dtype=np.float32)
+        ys = np.arange(self.height, dtype=np.float32)
+        self._xs, self._ys = xs, ys
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the previous frame: the next call starts from MBA (a cut, a lost face)."""
+        self.psi = None
+        self._prev_gray = None
+        self._prev_box = None
+
+    # -- public ---------------------------------------------------------------------------
+    def warp(self, frame: np.ndarray, Q: np.ndarray, P: np.ndarray):
+        """Warp one frame.
+
+        Parameters
+        ----------
+        frame : ndarray, shape (H, W, 3) or (H, W), uint8 or float
+            The frame, of the warper's size.
+        Q, P : ndarray, shape (K, 2)
+            Detected landmarks and edited targets, ``(x, y)`` pixels; NaN rows are skipped.
+
+        Returns
+        -------
+        warped : ndarray, like ``frame``
+        field : ndarray, float32, shape (2, H, W)
+            Backward displacement ``(dx, dy)``: ``warped[p] = frame[p + field[:, p]]``.
+        """
+        frame = np.asarray(frame)
+        if frame.shape[:2] != (self.height, self.width):
+            raise ValueError(
+                f"frame is {frame.shape[1]}x{frame.shape[0]}, the warper is "
+                f"{self.width}x{self.height}"
+            )
+        gray = None
+        if self.motion_compensation:
+            gray = frame if frame.ndim == 2 else cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
+        field_roi, roi = self._solve(Q, P, gray=gray, background=None)
+        t0 = time.perf_counter()
+        out = frame.copy()
+        x0, y0, x1, y1 = roi
+        if field_roi is not None:
+            map_x = field_roi[0] + self._xs[None, x0:x1]
+            map_y = field_roi[1] + self._ys[y0:y1, None]
+            out[y0:y1, x0:x1] = cv2.remap(
+                frame, map_x, map_y, cv2.INTER_CUBIC, borderMode=cv2.BORDER_REPLICATE
+            )
+        self.stats["t_remap"] = 1e3 * (time.perf_counter() - t0)
+        return out, self._full_field(field_roi, roi)
+
+    def warp_image(self, image: np.ndarray, Q: np.ndarray, P: np.ndarray):
+        """Warp another image (e.g. a makeup template) onto this warper's frame.
+
+        Parameters
+        ----------
+        image : ndarray, shape (h, w, 3) or (h, w)
+            Any size; ``Q`` are its landmarks.
+        Q : ndarray, shape (K, 2)
+            Landmarks in ``image``.
+        P : ndarray, shape (K, 2)
+            Where they go in the output frame.
+
+        Returns
+        -------
+        warped : ndarray, shape (H, W, ...) of the warper's size
+            Black outside the ROI (the image has no meaning there).
+        field : ndarray, float32, shape (2, H, W)
+            Backward displacement into ``image``'s pixel coordinates (0 outside the ROI).
+
+        Notes
+        -----
+        The ring around the face is anchored to the similarity that best maps ``Q`` to
+        ``P`` (instead of to zero), so the surfaces only hold the non-rigid part near the
+        face.
+        """
+        image = np.asarray(image)
+        Q = np.asarray(Q, dtype=float)
+        P = np.asarray(P, dtype=float)
+        ok = np.isfinite(Q).all(1) & np.isfinite(P).all(1)
+        if ok.sum() < 3:
+            raise ValueError("warp_image needs at least 3 finite point pairs")
+        sim, _ = cv2.estimateAffinePartial2D(P[ok], Q[ok], method=cv2.LMEDS)
+        if sim is None:
+            raise ValueError("cannot fit a similarity between the image and frame points")
+        field_roi, roi = self._solve(Q, P, gray=None, background=sim, box_points=P)
+        t0 = time.perf_counter()
+        out = np.zeros((self.height, self.width) + image.shape[2:], image.dtype)
+        x0, y0, x1, y1 = roi
+        map_x = field_roi[0] + self._xs[None, x0:x1]
+        map_y = field_roi[1] + self._ys[y0:y1, None]
+        out[y0:y1, x0:x1] = cv2.remap(
+            image, map_x, map_y, cv2.INTER_CUBIC, borderMode=cv2.BORDER_REPLICATE
+        )
+        self.stats["t_remap"] = 1e3 * (time.perf_counter() - t0)
+        return out, self._full_field(field_roi, roi)
+
+    def field(self, Q: np.ndarray, P: np.ndarray) -> np.ndarray:
+        """Advance the state like :meth:`warp` and return only the (2, H, W) field."""
+        field_roi, roi = self._solve(Q, P, gray=None, background=None)
+        return self._full_field(field_roi, roi)
+
+    # -- internals ------------------------------------------------------------------------
+    def _full_field(self, field_roi, roi) -> np.ndarray:
+        # np.zeros is calloc-backed: untouched pages cost nothing, so a full-frame field is
+        # cheap even though only the ROI is written.
+        field = np.zeros((2, self.height, self.width), np.float32)
+        if field_roi is not None:
+            x0, y0, x1, y1 = roi
+            field[:, y0:y1, x0:x1] = field_roi
+        return field
+
+    def _solve(self, Q, P, gray, background, box_points=None):
+        """Fit this frame's displacement; return ``(field_roi (2, h, w), roi)``."""
+        t0 = time.perf_counter()
+        Q = np.asarray(Q, dtype=float)
+        P = np.asarray(P, dtype=float)
+        if Q.shape != P.shape or Q.ndim != 2 or Q.shape[1] != 2:
+            raise ValueError(f"Q and P must both be (K, 2); got {Q.shape} and {P.shape}")
+        ok = np.isfinite(Q).all(1) & np.isfinite(P).all(1)
+        if not ok.any():
+            raise ValueError("no usable point: every landmark pair has a NaN")
+        Q, P = Q[ok], P[ok]
+        box = np.vstack([Q, P]) if box_points is None else np.asarray(box_points)[ok]
+        region = face_region(box, self.height, self.width, self.grid.level)
+        z = Q - P
+        ring = region.ring
+        if background is None:
+            ring_z = np.zeros_like(ring)
+        else:  # the ring follows the rigid part of the map (warp_image)
+            ring_z = ring @ background[:, :2].T + background[:, 2] - ring
+        pts = np.vstack([P, ring])
+        vals = np.vstack([z, ring_z])
+        inside = _inside(P, self.height, self.width)
+        self.stats = {
+            "method": self.method,
+            "points_used": int(inside.sum()),
+            "roi": region.roi,
+            "start_level": region.start_level,
+            "cg_iterations": 0,
+            "motion": None,
+        }
+        if not inside.any():
+            raise ValueError("no usable point: every target point is outside the frame")
+
+        if self.method in ("tssw", "mba"):
+            field_roi = self._solve_lattice(pts, vals, P, z, region, gray)
+        else:
+            field_roi = self._solve_baseline(pts, vals, P, z, region)
+        self.stats["t_solve"] = 1e3 * (time.perf_counter() - t0) - self.stats.get(
+            "t_surface", 0.0
+        )
+        self._prev_box = region.face_box
+        return field_roi, region.roi
+
+    def _solve_lattice(self, pts, vals, P, z, region, gray):
+        g = self.grid
+        if self.method == "mba" or self.psi is None:
+            psi = mba(g, pts, vals, start_level=region.start_level)
+        else:
+            prev = self.psi
+            if self.motion_compensation and gray is not None and self._prev_gray is not None:
+                motion = estimate_face_motion(self._prev_gray, gray, self._prev_box)
+                self.stats["motion"] = motion
+                if motion is not None:
+                    prev = transport_lattice(g, prev, motion)
+            psi, info = tssw_step(
+                g, prev, pts, vals, self.alpha, self.beta,
+                rtol=self.rtol, maxiter=self.maxiter, return_info=True,
+            )  # fmt: skip
+            self.stats["cg_iterations"] = info.iterations
+            # Nodes whose support misses the ROI are not shown; zero them so the state
+            # matches the picture and the smoothness term cannot creep across the frame
+            # over a long shot.
+            psi[:, ~roi_node_mask(g, region.roi)] = 0.0
+        self.psi = psi
+        self._prev_gray = gray
+        fit = g.evaluate(psi, P[_inside(P, g.height, g.width)])
+        zin = z[_inside(P, g.height, g.width)]
+        self.stats["residual_rms"] = float(np.sqrt(np.mean(np.sum((fit - zin) ** 2, axis=1))))
+        t1 = time.perf_counter()
+        field_roi = g.surface(psi, region.roi)
+        self.stats["t_surface"] = 1e3 * (time.perf_counter() - t1)
+        return field_roi
+
+    def _solve_baseline(self, pts, vals, P, z, region):
+        if self.method == "tps":
+            field_roi = tps_field(pts, vals, region.roi)
+        else:
+            kind = self.method.split("-", 1)[1]
+            # MLS maps target positions to source positions: controls P -> Q (ring fixed).
+            field_roi = mls_field(pts, pts + vals, region.roi, kind=kind)
+        # Residual at the feature points, sampled from the dense field.
+        x0, y0, x1, y1 = region.roi
+        inside = _inside(P, self.height, self.width)
+        px = np.clip(np.round(P[inside, 0]).astype(int) - x0, 0, x1 - x0 - 1)
+        py = np.clip(np.round(P[inside, 1]).astype(int) - y0, 0, y1 - y0 - 1)
+        fit = field_roi[:, py, px].T
+        self.stats["residual_rms"] = float(
+            np.sqrt(np.mean(np.sum((fit - z[inside]) ** 2, axis=1)))
+        )
+        self.stats["t_surface"] = 0.0
+        return field_roi
+
+
+def _inside(P, height, width):
+    return (P[:, 0] >= -1) & (P[:, 0] <= width) & (P[:, 1] >= -1) & (P[:, 1] <= height)
