@@ -50,7 +50,7 @@ def __getattr__(name):
 
         return VideoWriter
     if name == "transcode":
-        from tssw.video.transcode import transcode
+        from tssw.video.transcoder import transcode
 
         return transcode
     raise AttributeError(name)
