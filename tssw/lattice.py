@@ -151,7 +151,7 @@ class LatticeGrid:
         j, u = self._cell(pts[:, 0], n)
         by, bx = bspline_basis(v), bspline_basis(u)
         vals = (by[:, :, None] * bx[:, None, :]).reshape(len(pts), 16)
-        cols = ((i[:, None] + np.arange(4))[:, :, None] * n + (j[:, None] + np.arange(4))[:, None, :])
+        cols = (i[:, None] + np.arange(4))[:, :, None] * n + (j[:, None] + np.arange(4))[:, None, :]
         rows = np.repeat(np.arange(len(pts)), 16)
         w = sp.csr_matrix((vals.ravel(), (rows, cols.reshape(-1))), shape=(len(pts), m * n))
         w.sum_duplicates()
@@ -185,9 +185,7 @@ class LatticeGrid:
             self.axis_matrix(np.arange(self.width), 1),
         )
 
-    def surface(
-        self, psi: np.ndarray, roi: tuple[int, int, int, int] | None = None
-    ) -> np.ndarray:
+    def surface(self, psi: np.ndarray, roi: tuple[int, int, int, int] | None = None) -> np.ndarray:
         """Dense surface at pixel centres, computed separably as ``By @ psi @ Bx.T``.
 
         Parameters
@@ -234,7 +232,7 @@ class LatticeGrid:
         ry = _refine_1d(self.shape[0], fine.shape[0])
         rx = _refine_1d(self.shape[1], fine.shape[1])
         if psi.ndim == 2:
-            return (ry @ (rx @ psi.T).T)
+            return ry @ (rx @ psi.T).T
         return np.stack([ry @ (rx @ p.T).T for p in psi])
 
     def node_positions(self) -> tuple[np.ndarray, np.ndarray]:

@@ -116,11 +116,12 @@ class Warper:
         gray = None
         if self.motion_compensation:
             gray = frame if frame.ndim == 2 else cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
-        field_roi, roi = self._solve(Q, P, gray=gray, background=None)
+        field_roi, roi = self._solve(Q, P, gray=gray)
         t0 = time.perf_counter()
         out = frame.copy()
         x0, y0, x1, y1 = roi
-        if field_roi is not None:
+        # A zero field (P == Q) returns the frame untouched, bit for bit.
+        if field_roi is not None and np.any(field_roi):
             map_x = field_roi[0] + self._xs[None, x0:x1]
             map_y = field_roi[1] + self._ys[y0:y1, None]
             out[y0:y1, x0:x1] = cv2.remap(
@@ -150,34 +151,42 @@ class Warper:
 
         Notes
         -----
-        The ring around the face is anchored to the similarity that best maps ``Q`` to
-        ``P`` (instead of to zero), so the surfaces only hold the non-rigid part near the
-        face.
+        The similarity ``S`` that best maps ``P`` to ``Q`` carries the rigid part of the
+        map analytically; the surfaces hold only the non-rigid rest ``Q - S(P)``, pinned to
+        zero on the ring like a frame edit. The returned field includes both.
         """
         image = np.asarray(image)
         Q = np.asarray(Q, dtype=float)
         P = np.asarray(P, dtype=float)
+        if Q.shape != P.shape or Q.ndim != 2 or Q.shape[1] != 2:
+            raise ValueError(f"Q and P must both be (K, 2); got {Q.shape} and {P.shape}")
         ok = np.isfinite(Q).all(1) & np.isfinite(P).all(1)
         if ok.sum() < 3:
             raise ValueError("warp_image needs at least 3 finite point pairs")
         sim, _ = cv2.estimateAffinePartial2D(P[ok], Q[ok], method=cv2.LMEDS)
         if sim is None:
             raise ValueError("cannot fit a similarity between the image and frame points")
-        field_roi, roi = self._solve(Q, P, gray=None, background=sim, box_points=P)
+        rigid = P @ sim[:, :2].T + sim[:, 2]
+        field_roi, roi = self._solve(P + (Q - rigid), P, gray=None)
         t0 = time.perf_counter()
-        out = np.zeros((self.height, self.width) + image.shape[2:], image.dtype)
         x0, y0, x1, y1 = roi
-        map_x = field_roi[0] + self._xs[None, x0:x1]
-        map_y = field_roi[1] + self._ys[y0:y1, None]
+        gx = self._xs[None, x0:x1]
+        gy = self._ys[y0:y1, None]
+        sim32 = sim.astype(np.float32)
+        rigid_dx = sim32[0, 0] * gx + sim32[0, 1] * gy + sim32[0, 2] - gx
+        rigid_dy = sim32[1, 0] * gx + sim32[1, 1] * gy + sim32[1, 2] - gy
+        field_roi = field_roi + np.stack([rigid_dx, rigid_dy])
+        out = np.zeros((self.height, self.width) + image.shape[2:], image.dtype)
         out[y0:y1, x0:x1] = cv2.remap(
-            image, map_x, map_y, cv2.INTER_CUBIC, borderMode=cv2.BORDER_REPLICATE
-        )
+            image, field_roi[0] + gx, field_roi[1] + gy, cv2.INTER_CUBIC,
+            borderMode=cv2.BORDER_REPLICATE,
+        )  # fmt: skip
         self.stats["t_remap"] = 1e3 * (time.perf_counter() - t0)
         return out, self._full_field(field_roi, roi)
 
     def field(self, Q: np.ndarray, P: np.ndarray) -> np.ndarray:
         """Advance the state like :meth:`warp` and return only the (2, H, W) field."""
-        field_roi, roi = self._solve(Q, P, gray=None, background=None)
+        field_roi, roi = self._solve(Q, P, gray=None)
         return self._full_field(field_roi, roi)
 
     # -- internals ------------------------------------------------------------------------
@@ -190,7 +199,7 @@ class Warper:
             field[:, y0:y1, x0:x1] = field_roi
         return field
 
-    def _solve(self, Q, P, gray, background, box_points=None):
+    def _solve(self, Q, P, gray):
         """Fit this frame's displacement; return ``(field_roi (2, h, w), roi)``."""
         t0 = time.perf_counter()
         Q = np.asarray(Q, dtype=float)
@@ -201,16 +210,11 @@ class Warper:
         if not ok.any():
             raise ValueError("no usable point: every landmark pair has a NaN")
         Q, P = Q[ok], P[ok]
-        box = np.vstack([Q, P]) if box_points is None else np.asarray(box_points)[ok]
-        region = face_region(box, self.height, self.width, self.grid.level)
+        region = face_region(np.vstack([Q, P]), self.height, self.width, self.grid.level)
         z = Q - P
         ring = region.ring
-        if background is None:
-            ring_z = np.zeros_like(ring)
-        else:  # the ring follows the rigid part of the map (warp_image)
-            ring_z = ring @ background[:, :2].T + background[:, 2] - ring
         pts = np.vstack([P, ring])
-        vals = np.vstack([z, ring_z])
+        vals = np.vstack([z, np.zeros_like(ring)])
         inside = _inside(P, self.height, self.width)
         self.stats = {
             "method": self.method,
@@ -227,9 +231,7 @@ class Warper:
             field_roi = self._solve_lattice(pts, vals, P, z, region, gray)
         else:
             field_roi = self._solve_baseline(pts, vals, P, z, region)
-        self.stats["t_solve"] = 1e3 * (time.perf_counter() - t0) - self.stats.get(
-            "t_surface", 0.0
-        )
+        self.stats["t_solve"] = 1e3 * (time.perf_counter() - t0) - self.stats.get("t_surface", 0.0)
         self._prev_box = region.face_box
         return field_roi, region.roi
 
@@ -276,9 +278,7 @@ class Warper:
         px = np.clip(np.round(P[inside, 0]).astype(int) - x0, 0, x1 - x0 - 1)
         py = np.clip(np.round(P[inside, 1]).astype(int) - y0, 0, y1 - y0 - 1)
         fit = field_roi[:, py, px].T
-        self.stats["residual_rms"] = float(
-            np.sqrt(np.mean(np.sum((fit - z[inside]) ** 2, axis=1)))
-        )
+        self.stats["residual_rms"] = float(np.sqrt(np.mean(np.sum((fit - z[inside]) ** 2, axis=1))))
         self.stats["t_surface"] = 0.0
         return field_roi
 
