@@ -165,6 +165,7 @@ def build_index(path: str) -> FrameIndex:
     VideoError
         When no frame at all can be decoded.
     """
+    check_file(path)
     key = file_identity(path)
     with _CACHE_LOCK:
         if key in _INDEX_CACHE:
