@@ -1,0 +1,249 @@
+"""Landmark files: versioned JSON sequences, CSV export/import, 300-W ``.pts`` files.
+
+JSON (``"format": "tssw-landmarks", "version": 1``)::
+
+    {"format": "tssw-landmarks", "version": 1, "layout": "ibug68",
+     "video": {"name", "width", "height", "frame_count", "fps": "30000/1001", "content_hash"},
+     "meta": {...},
+     "frames": [{"points": [[x, y] x 68] or null, "confidence": c, "track": id,
+                 "forehead": [[x, y] x 7] or null, "corrected": false}, ...]}
+
+Coordinates are 0-based ``(x, y)`` pixels; a missing point is ``null``. ``.pts`` files use
+300-W's convention of 1-based pixels, converted on read and write. All writers go through a
+temporary file renamed at the end, so a failed write never leaves a half file behind.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import tempfile
+
+import numpy as np
+
+from tssw.errors import LandmarkError
+from tssw.landmarks.sequence import LandmarkSequence, VideoIdentity
+
+FORMAT = "tssw-landmarks"
+VERSION = 1
+
+
+def _atomic_write(path: str, write) -> None:
+    """Call ``write(file)`` on a temporary file next to ``path``, then rename it over."""
+    folder = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=os.path.basename(path), dir=folder)
+    try:
+        with os.fdopen(fd, "w", newline="", encoding="utf-8") as fh:
+            write(fh)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _pts_to_json(pts: np.ndarray):
+    if not np.isfinite(pts).any():
+        return None
+    return [[None if not math.isfinite(v) else round(float(v), 3) for v in p] for p in pts]
+
+
+def _pts_from_json(value, k: int, what: str) -> np.ndarray:
+    if value is None:
+        return np.full((k, 2), np.nan)
+    arr = np.array([[np.nan if v is None else v for v in p] for p in value], dtype=np.float64)
+    if arr.shape != (k, 2):
+        raise LandmarkError(f"{what}: expected {k} points of (x, y), got shape {arr.shape}")
+    return arr
+
+
+def save_json(seq: LandmarkSequence, path: str) -> None:
+    """Write a sequence as versioned JSON (atomically)."""
+    frames = [
+        {
+            "points": _pts_to_json(seq.points[t]),
+            "confidence": round(float(seq.confidence[t]), 4),
+            "track": int(seq.track_id[t]),
+            "forehead": _pts_to_json(seq.forehead[t]),
+            "corrected": bool(seq.corrected[t]),
+        }
+        for t in range(len(seq))
+    ]
+    doc = {
+        "format": FORMAT,
+        "version": VERSION,
+        "layout": "ibug68",
+        "video": seq.video.to_dict(),
+        "meta": seq.meta,
+        "frames": frames,
+    }
+    _atomic_write(path, lambda fh: json.dump(doc, fh, separators=(",", ":")))
+
+
+def load_json(path: str, video_info=None, video_path: str | None = None) -> LandmarkSequence:
+    """Read a JSON sequence; with ``video_info``, also check it belongs to that video.
+
+    Raises
+    ------
+    LandmarkError
+        The file is not a tssw landmarks file, is of a newer version, is malformed, or
+        does not match the video (the message says which of frame count, size, content).
+    """
+    try:
+        with open(path, encoding="utf-8") as fh:
+            doc = json.load(fh)
+    except FileNotFoundError:
+        raise LandmarkError(f"landmarks file not found: {path}") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise LandmarkError(f"{path} is not a landmarks JSON file ({exc})") from None
+    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+        raise LandmarkError(f"{path} is not a tssw landmarks file (no 'format': '{FORMAT}')")
+    if not isinstance(doc.get("version"), int) or doc["version"] > VERSION:
+        raise LandmarkError(
+            f"{path} has landmarks format version {doc.get('version')!r}; "
+            f"this program reads version {VERSION} or older"
+        )
+    try:
+        frames = doc["frames"]
+        video = VideoIdentity.from_dict(doc["video"])
+        seq = LandmarkSequence(
+            video=video,
+            points=np.stack(
+                [_pts_from_json(f["points"], 68, f"frame {i}") for i, f in enumerate(frames)]
+            )
+            if frames
+            else np.zeros((0, 68, 2)),
+            confidence=[float(f.get("confidence", 0.0)) for f in frames],
+            track_id=[int(f.get("track", -1)) for f in frames],
+            forehead=np.stack(
+                [
+                    _pts_from_json(f.get("forehead"), 7, f"frame {i} forehead")
+                    for i, f in enumerate(frames)
+                ]
+            )
+            if frames
+            else np.zeros((0, 7, 2)),
+            corrected=[bool(f.get("corrected", False)) for f in frames],
+            meta=dict(doc.get("meta") or {}),
+        )
+    except (KeyError, TypeError, ValueError) as exc:
+        raise LandmarkError(f"{path} is a malformed landmarks file ({exc!r})") from None
+    if len(seq) != video.frame_count:
+        raise LandmarkError(
+            f"{path} is inconsistent: {len(seq)} frames for a {video.frame_count}-frame video"
+        )
+    if video_info is not None:
+        seq.validate_for(video_info, video_path)
+    return seq
+
+
+# -- CSV ---------------------------------------------------------------------------------
+def _csv_header() -> list[str]:
+    cols = ["frame", "confidence", "track", "corrected"]
+    cols += [f"{a}{i}" for i in range(68) for a in ("x", "y")]
+    cols += [f"f{a}{i}" for i in range(7) for a in ("x", "y")]
+    return cols
+
+
+def _cell(v: float) -> str:
+    return "" if not math.isfinite(v) else f"{v:.3f}"
+
+
+def save_csv(seq: LandmarkSequence, path: str) -> None:
+    """One row per frame: frame, confidence, track, corrected, x0, y0 .. x67, y67, fx0 ..
+    fy6 (forehead). Missing values are empty cells. Written atomically."""
+
+    def write(fh):
+        w = csv.writer(fh)
+        w.writerow(_csv_header())
+        for t in range(len(seq)):
+            row = [t, f"{seq.confidence[t]:.4f}", int(seq.track_id[t]), int(seq.corrected[t])]
+            row += [_cell(v) for v in seq.points[t].ravel()]
+            row += [_cell(v) for v in seq.forehead[t].ravel()]
+            w.writerow(row)
+
+    _atomic_write(path, write)
+
+
+def load_csv(path: str, video: VideoIdentity) -> LandmarkSequence:
+    """Read a CSV written by :func:`save_csv` (or by hand with the same columns).
+
+    CSV carries no video identity, so the caller gives it; the row count must equal
+    ``video.frame_count`` and rows must be frames 0..T-1 in order.
+    """
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            rows = list(csv.reader(fh))
+    except FileNotFoundError:
+        raise LandmarkError(f"CSV file not found: {path}") from None
+    except UnicodeDecodeError:
+        raise LandmarkError(f"{path} is not a text CSV file") from None
+    header = _csv_header()
+    if not rows or rows[0][: len(header)] != header[: len(rows[0])] or len(rows[0]) < 140:
+        raise LandmarkError(f"{path} does not have the landmark CSV columns (frame, ..., y67)")
+    body = rows[1:]
+    n = len(body)
+    pts = np.full((n, 68, 2), np.nan)
+    fh_pts = np.full((n, 7, 2), np.nan)
+    confidence, track, corrected = np.zeros(n), np.full(n, -1), np.zeros(n, dtype=bool)
+
+    def num(s: str) -> float:
+        return float(s) if s.strip() else np.nan
+
+    try:
+        for t, row in enumerate(body):
+            if int(row[0]) != t:
+                raise LandmarkError(f"{path}: row {t + 2} is frame {row[0]}, expected {t}")
+            confidence[t], track[t], corrected[t] = num(row[1]), int(row[2]), row[3] == "1"
+            pts[t] = np.array([num(v) for v in row[4:140]]).reshape(68, 2)
+            if len(row) >= 154:
+                fh_pts[t] = np.array([num(v) for v in row[140:154]]).reshape(7, 2)
+    except (ValueError, IndexError) as exc:
+        raise LandmarkError(f"{path}: malformed row {t + 2} ({exc})") from None
+    if n != video.frame_count:
+        raise LandmarkError(f"{path} has {n} frames, the video has {video.frame_count}")
+    confidence = np.where(np.isfinite(confidence), confidence, 0.0)
+    return LandmarkSequence(video, pts, confidence, track, fh_pts, corrected)
+
+
+# -- .pts (300-W) ------------------------------------------------------------------------
+def read_pts(path: str) -> np.ndarray:
+    """Read a 300-W ``.pts`` file: returns (K, 2) 0-based (x, y) (the file is 1-based)."""
+    try:
+        with open(path, encoding="utf-8") as fh:
+            text = fh.read()
+    except FileNotFoundError:
+        raise LandmarkError(f".pts file not found: {path}") from None
+    except UnicodeDecodeError:
+        raise LandmarkError(f"{path} is not a text .pts file") from None
+    try:
+        head, rest = text.split("{", 1)
+        body = rest.split("}", 1)[0]
+        n = int(
+            next(ln for ln in head.splitlines() if ln.strip().startswith("n_points")).split(":")[1]
+        )
+        pts = np.array([[float(v) for v in ln.split()] for ln in body.splitlines() if ln.strip()])
+    except (ValueError, StopIteration, IndexError) as exc:
+        raise LandmarkError(f"{path} is not a valid .pts file ({exc!r})") from None
+    if pts.shape != (n, 2):
+        raise LandmarkError(f"{path}: header says {n} points, found {len(pts)}")
+    return pts - 1.0
+
+
+def write_pts(path: str, points: np.ndarray) -> None:
+    """Write (K, 2) 0-based points as a 300-W ``.pts`` file (1-based), atomically."""
+    pts = np.asarray(points, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 2:
+        raise ValueError(f"points must be (K, 2), got {pts.shape}")
+    if not np.isfinite(pts).all():
+        raise ValueError(".pts files cannot hold missing points (NaN)")
+
+    def write(fh):
+        fh.write(f"version: 1\nn_points: {len(pts)}\n{{\n")
+        for x, y in pts + 1.0:
+            fh.write(f"{x:.6f} {y:.6f}\n")
+        fh.write("}\n")
+
+    _atomic_write(path, write)

@@ -1,0 +1,203 @@
+"""A video's landmark track: :class:`LandmarkSequence` and the identity of its video.
+
+A sequence remembers which video it belongs to (name, size, frame count, exact rate and a
+content hash of the file's first MiB plus its size), so a landmarks file is never applied to
+the wrong clip: :meth:`LandmarkSequence.validate_for` says what does not match.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from dataclasses import dataclass, field
+from fractions import Fraction
+
+import numpy as np
+
+from tssw.errors import LandmarkError
+
+HASH_BYTES = 1 << 20
+
+
+def file_hash(path: str) -> str:
+    """``sha256:<hex>`` of the file's size and first MiB: cheap, and unique in practice."""
+    h = hashlib.sha256()
+    h.update(str(os.path.getsize(path)).encode())
+    with open(path, "rb") as fh:
+        h.update(fh.read(HASH_BYTES))
+    return "sha256:" + h.hexdigest()
+
+
+@dataclass(frozen=True)
+class VideoIdentity:
+    """What a landmarks file knows about its video.
+
+    Attributes
+    ----------
+    name : str
+        File name without folders (the file may move; the content hash travels with it).
+    width, height : int
+        Frame size in pixels, as decoded.
+    frame_count : int
+        True number of frames.
+    fps : Fraction
+        Exact frame rate (e.g. 30000/1001).
+    content_hash : str or None
+        :func:`file_hash` of the file, None when unknown (e.g. built from frames in memory).
+    """
+
+    name: str
+    width: int
+    height: int
+    frame_count: int
+    fps: Fraction
+    content_hash: str | None = None
+
+    @classmethod
+    def from_info(cls, info, path: str | None = None) -> VideoIdentity:
+        """Build from a ``tssw.video.VideoInfo``-like object (width, height, fps, frame_count);
+        hashes ``path`` (or ``info.path``) when it is a regular file."""
+        path = path or getattr(info, "path", None)
+        digest = file_hash(path) if path and os.path.isfile(path) else None
+        return cls(
+            name=os.path.basename(path) if path else "",
+            width=int(info.width),
+            height=int(info.height),
+            frame_count=int(info.frame_count),
+            fps=Fraction(info.fps),
+            content_hash=digest,
+        )
+
+    def to_dict(self) -> dict:
+        return {
+            "name": self.name,
+            "width": self.width,
+            "height": self.height,
+            "frame_count": self.frame_count,
+            "fps": f"{self.fps.numerator}/{self.fps.denominator}",
+            "content_hash": self.content_hash,
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> VideoIdentity:
+        return cls(
+            name=str(d.get("name", "")),
+            width=int(d["width"]),
+            height=int(d["height"]),
+            frame_count=int(d["frame_count"]),
+            fps=Fraction(str(d["fps"])),
+            content_hash=d.get("content_hash"),
+        )
+
+
+@dataclass
+class LandmarkSequence:
+    """Per-frame landmarks of one face track in one video.
+
+    Attributes
+    ----------
+    video : VideoIdentity
+    points : (T, 68, 2) float64
+        iBUG-68 ``(x, y)`` pixels; NaN rows where there is no face.
+    confidence : (T,) float64 in [0, 1]
+    track_id : (T,) int64
+        The tracker's id of the face in each frame, -1 where none.
+    forehead : (T, 7, 2) float64
+        Forehead points (NaN where unknown).
+    corrected : (T,) bool
+        Frames whose points were fixed by hand (they are kept when re-tracking).
+    meta : dict
+        Free-form provenance (tracker settings, tool version); saved as is.
+    """
+
+    video: VideoIdentity
+    points: np.ndarray
+    confidence: np.ndarray = None
+    track_id: np.ndarray = None
+    forehead: np.ndarray = None
+    corrected: np.ndarray = None
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.points = np.asarray(self.points, dtype=np.float64)
+        t = self.points.shape[0] if self.points.ndim == 3 else -1
+        if self.points.ndim != 3 or self.points.shape[1:] != (68, 2):
+            raise LandmarkError(f"points must be (T, 68, 2), got {self.points.shape}")
+        ok = np.isfinite(self.points).all(axis=(1, 2))
+        if self.confidence is None:
+            self.confidence = ok.astype(np.float64)
+        if self.track_id is None:
+            self.track_id = np.where(ok, 0, -1)
+        if self.forehead is None:
+            self.forehead = np.full((t, 7, 2), np.nan)
+        if self.corrected is None:
+            self.corrected = np.zeros(t, dtype=bool)
+        self.confidence = np.asarray(self.confidence, dtype=np.float64)
+        self.track_id = np.asarray(self.track_id, dtype=np.int64)
+        self.forehead = np.asarray(self.forehead, dtype=np.float64)
+        self.corrected = np.asarray(self.corrected, dtype=bool)
+        for name, arr, shape in (
+            ("confidence", self.confidence, (t,)),
+            ("track_id", self.track_id, (t,)),
+            ("forehead", self.forehead, (t, 7, 2)),
+            ("corrected", self.corrected, (t,)),
+        ):
+            if arr.shape != shape:
+                raise LandmarkError(f"{name} must have shape {shape}, got {arr.shape}")
+
+    def __len__(self) -> int:
+        return self.points.shape[0]
+
+    @property
+    def found(self) -> np.ndarray:
+        """(T,) bool: frames with a complete face."""
+        return np.isfinite(self.points).all(axis=(1, 2))
+
+    def validate_for(self, video_info, path: str | None = None) -> None:
+        """Raise :class:`LandmarkError` unless this sequence belongs to the given video.
+
+        Parameters
+        ----------
+        video_info : VideoInfo-like (width, height, frame_count; fps and path optional)
+        path : str, optional
+            The video file; when given (or ``video_info.path`` is a file) and this sequence
+            has a content hash, the file's hash must match too.
+        """
+        v = self.video
+        why = []
+        if int(video_info.frame_count) != v.frame_count or len(self) != v.frame_count:
+            why.append(
+                f"it has {len(self)} frames of landmarks for a {v.frame_count}-frame video, "
+                f"but this video has {int(video_info.frame_count)} frames"
+            )
+        if (int(video_info.width), int(video_info.height)) != (v.width, v.height):
+            why.append(
+                f"it was made for {v.width}x{v.height} frames, "
+                f"this video is {int(video_info.width)}x{int(video_info.height)}"
+            )
+        path = path or getattr(video_info, "path", None)
+        if v.content_hash and path and os.path.isfile(path) and file_hash(path) != v.content_hash:
+            why.append(f"the file content differs from the video it was made for ({v.name!r})")
+        if why:
+            target = os.path.basename(path) if path else "this video"
+            raise LandmarkError(f"landmarks do not match {target}: " + "; ".join(why))
+
+    @classmethod
+    def from_results(cls, video: VideoIdentity, results, meta: dict | None = None):
+        """Collect tracker results (objects with index, points, confidence, track_id) into a
+        sequence; frames the results do not cover stay missing."""
+        t = video.frame_count
+        pts = np.full((t, 68, 2), np.nan)
+        confidence = np.zeros(t)
+        track = np.full(t, -1)
+        seen = 0
+        for r in results:
+            if not 0 <= r.index < t:
+                raise LandmarkError(
+                    f"frame {r.index} is beyond the video's {t} frames: the frame count is wrong"
+                )
+            pts[r.index], confidence[r.index], track[r.index] = r.points, r.confidence, r.track_id
+            seen += 1
+        if seen != t:
+            raise LandmarkError(f"tracked {seen} frames but the video has {t}")
+        return cls(video, pts, confidence, track, meta=dict(meta or {}))
