@@ -198,6 +198,7 @@ class VideoReader:
         key_positions = np.flatnonzero(idx.keyframe[: i + 1])
         back = self._seek_back
         while True:
+            back = min(back, len(key_positions))
             k = int(key_positions[max(0, len(key_positions) - back)])
             container, stream = open_container(self.path)
             try:
@@ -207,17 +208,21 @@ class VideoReader:
                 first = None
                 for frame in decode_loop(container, stream):
                     j = self._pts_to_index.get(frame.pts) if frame.pts is not None else None
-                    if j is None or j < k:
-                        # Before the seek keyframe: open-GOP leading frames whose references
-                        # were skipped, so their pixels differ from sequential decoding.
+                    if j is None or (first is None and not idx.keyframe[j]):
+                        # Before the first keyframe decoded: open-GOP leading frames whose
+                        # references were skipped, so their pixels differ from sequential.
                         continue
                     if first is None:
-                        first = j
+                        first = j  # where the demuxer really landed
                         if j > i:
                             break  # landed too late: retry from an earlier keyframe
+                    if j < first:
+                        continue
                     yield j, frame
                 else:
-                    return
+                    if first is not None or k == 0:
+                        return
+                    # nothing decodable after the seek point (landed at the end): go back
             finally:
                 container.close()
             if k == 0:
