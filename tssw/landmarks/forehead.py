@@ -20,7 +20,7 @@ from scipy.ndimage import gaussian_filter1d
 
 from tssw.errors import LandmarkError
 from tssw.landmarks.layout import BROW_INNER, BROWS, STABLE, mean_shape68
-from tssw.landmarks.similarity import apply_similarity, fit_similarity, invert
+from tssw.landmarks.similarity import apply_similarity, compose, fit_similarity, invert
 
 N_FOREHEAD = 7
 
@@ -68,6 +68,21 @@ def _brow_mid(points: np.ndarray) -> np.ndarray:
     return 0.5 * (points[..., BROW_INNER[0], :] + points[..., BROW_INNER[1], :])
 
 
+def _smooth_run(x: np.ndarray, sigma: float) -> np.ndarray:
+    """Gaussian smoothing along axis 0 with point-symmetric padding at both ends.
+
+    Padding by ``2 x[0] - x[i]`` keeps a linear trend linear up to the ends, so a head that
+    is moving when the run starts (or at an anchor) is not pulled back towards standing still.
+    """
+    r = min(int(4 * sigma + 0.5), len(x) - 1)
+    if r < 1:
+        return x.copy()
+    head = 2 * x[0] - x[1 : r + 1][::-1]
+    tail = 2 * x[-1] - x[-r - 1 : -1][::-1]
+    padded = np.concatenate([head, x, tail])
+    return gaussian_filter1d(padded, sigma, axis=0, mode="nearest")[r : r + len(x)]
+
+
 def _smooth_transforms(mats: np.ndarray, ok: np.ndarray, sigma: float) -> np.ndarray:
     """Gaussian-smooth (T, 2, 3) similarity matrices along time within runs of valid frames.
 
@@ -84,7 +99,7 @@ def _smooth_transforms(mats: np.ndarray, ok: np.ndarray, sigma: float) -> np.nda
     breaks = np.flatnonzero(np.diff(idx) > 1) + 1
     for run in np.split(idx, breaks):
         if len(run) > 1:
-            out[run] = gaussian_filter1d(mats[run], sigma, axis=0, mode="nearest")
+            out[run] = _smooth_run(mats[run], sigma)
     return out
 
 
@@ -103,10 +118,12 @@ def propagate_forehead(
         At least one. Frame t follows the latest anchor at or before t (frames before the
         first anchor follow the first one); an anchor frame keeps its points exactly.
     method : {"similarity", "brow"}
-        "similarity" (default): move the anchor's points by the least-squares similarity
-        that takes the anchor frame's STABLE landmarks to frame t's, smoothed over time
-        with a Gaussian of ``smooth`` frames (0 = raw). "brow": the paper's rule, add the
-        displacement of the midpoint of points 21 and 22 (no smoothing).
+        "similarity" (default): move the anchor's points by the motion of the head pose
+        from the anchor frame to frame t, the pose being the least-squares similarity from
+        the mean shape's STABLE points to the frame's, smoothed over time with a Gaussian
+        of ``smooth`` frames (0 = raw) within runs of frames with a face.
+        "brow": the paper's rule, add the displacement of the midpoint of points 21
+        and 22 (no smoothing).
 
     Returns
     -------
@@ -140,11 +157,16 @@ def propagate_forehead(
         mats = np.zeros((t_len, 2, 3))
         seg = np.zeros(t_len, dtype=bool)
         seg[frames] = True
-        for t in frames:
-            mats[t] = fit_similarity(pts[k][list(STABLE)], pts[t][list(STABLE)])
+        seg[k] = True  # the anchor frame's own pose is smoothed too (its noise is shared)
+        for t in np.flatnonzero(seg):
+            # Pose of each frame as the similarity from the mean shape (centred at 0, so
+            # the translation is the face centre): smoothing these removes landmark noise
+            # from every frame, the anchor's included.
+            mats[t] = fit_similarity(_MEAN[list(STABLE)], pts[t][list(STABLE)])
         mats = _smooth_transforms(mats, seg, smooth)
+        back = invert(mats[k])
         for t in frames:
-            out[t] = apply_similarity(mats[t], f_k)
+            out[t] = apply_similarity(compose(mats[t], back), f_k)
         out[k] = f_k  # an anchor is where the user put it, smoothing or not
     return out
 
