@@ -48,9 +48,10 @@ def test_background_outside_the_roi_is_untouched(face, method):
     P[48:68, 1] += 6  # open the mouth
     w = tssw.Warper(*img.shape[:2], method=method)
     out, field = w.warp(img, pts, P)
-    x0, y0, x1, y1 = w.stats["roi"]
     mask = np.ones(img.shape[:2], bool)
-    mask[y0:y1, x0:x1] = False
+    if w.stats["roi"] is not None:
+        x0, y0, x1, y1 = w.stats["roi"]
+        mask[y0:y1, x0:x1] = False
     assert np.array_equal(out[mask], img[mask])
     assert not np.any(field[:, mask])
     assert w.stats["points_used"] == 68
@@ -86,7 +87,6 @@ def test_warp_image_maps_a_template_of_another_size(face):
     w = tssw.Warper(*img.shape[:2])
     out, field = w.warp_image(small, pts / 2, pts)
     assert out.shape == img.shape
-    x0, y0, x1, y1 = w.stats["roi"]
     # the half-size template lands on the full-size face: compare a central patch
     cy, cx = np.round(pts[30][::-1]).astype(int)
     a = out[cy - 20 : cy + 20, cx - 20 : cx + 20].astype(float)

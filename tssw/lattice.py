@@ -179,11 +179,11 @@ class LatticeGrid:
 
     # -- dense surfaces -------------------------------------------------------------------
     @cached_property
-    def _full_axes(self) -> tuple[sp.csr_matrix, sp.csr_matrix]:
-        return (
-            self.axis_matrix(np.arange(self.height), 0),
-            self.axis_matrix(np.arange(self.width), 1),
-        )
+    def _dense_axes(self) -> tuple[np.ndarray, np.ndarray]:
+        """Dense float32 basis matrices ``By`` (H, m) and ``Bx`` (W, n) at pixel centres."""
+        by = self.axis_matrix(np.arange(self.height), 0).toarray().astype(np.float32)
+        bx = self.axis_matrix(np.arange(self.width), 1).toarray().astype(np.float32)
+        return by, bx
 
     def surface(self, psi: np.ndarray, roi: tuple[int, int, int, int] | None = None) -> np.ndarray:
         """Dense surface at pixel centres, computed separably as ``By @ psi @ Bx.T``.
@@ -199,21 +199,49 @@ class LatticeGrid:
         ndarray, float32, shape (H, W) / (2, H, W), or the ROI's size
         """
         psi = self._check_lattice(psi)
-        if roi is None:
-            by, bx = self._full_axes
-        else:
-            x0, y0, x1, y1 = roi
-            by = self._full_axes[0][y0:y1]
-            bx = self._full_axes[1][x0:x1]
-        # Only the lattice rows/cols the ROI touches matter: slice them so the products are
-        # small dense ones.
-        r0, r1 = by.indices.min(), by.indices.max() + 1
-        c0, c1 = bx.indices.min(), bx.indices.max() + 1
-        by_d = by[:, r0:r1].toarray()
-        bx_d = bx[:, c0:c1].toarray()
-        if psi.ndim == 2:
-            return (by_d @ psi[r0:r1, c0:c1] @ bx_d.T).astype(np.float32)
-        return np.stack([(by_d @ p[r0:r1, c0:c1] @ bx_d.T) for p in psi]).astype(np.float32)
+        x0, y0, x1, y1 = (0, 0, self.width, self.height) if roi is None else roi
+        by, bx = self._dense_axes
+        # Each pixel row/column touches 4 consecutive nodes: slice the lattice to the nodes
+        # the ROI touches so the products are small dense float32 ones.
+        r0, r1 = self._cell(np.array([y0, y1 - 1]), self.shape[0])[0] + (0, 4)
+        c0, c1 = self._cell(np.array([x0, x1 - 1]), self.shape[1])[0] + (0, 4)
+        by_r = by[y0:y1, r0:r1]
+        bx_r = bx[x0:x1, c0:c1]
+        lat = psi.reshape((-1,) + self.shape)[:, r0:r1, c0:c1].astype(np.float32)
+        out = np.empty((lat.shape[0], y1 - y0, x1 - x0), np.float32)
+        for k in range(lat.shape[0]):
+            np.matmul(by_r @ lat[k], bx_r.T, out=out[k])
+        return out[0] if psi.ndim == 2 else out
+
+    def active_roi(self, psi: np.ndarray, eps: float) -> tuple[int, int, int, int] | None:
+        """Pixel box outside which ``|surface| < eps`` for every direction, or None.
+
+        B-spline weights are non-negative and sum to 1, so a pixel's value is bounded by
+        the largest of its 16 nodes: pixels whose nodes are all below ``eps`` are below it.
+
+        Parameters
+        ----------
+        psi : ndarray, shape (m, n) or (2, m, n)
+        eps : float
+
+        Returns
+        -------
+        (x0, y0, x1, y1) or None when the whole surface is below ``eps``.
+        """
+        psi = self._check_lattice(psi)
+        big = np.abs(psi.reshape((-1,) + self.shape)).max(axis=0) >= eps
+        if not big.any():
+            return None
+        rows = np.flatnonzero(big.any(axis=1))
+        cols = np.flatnonzero(big.any(axis=0))
+        s = self.spacing
+        # node a influences pixels strictly between (a-3)s and (a+1)s
+        return (
+            int(max(0, np.floor((cols[0] - 3) * s))),
+            int(max(0, np.floor((rows[0] - 3) * s))),
+            int(min(self.width, np.ceil((cols[-1] + 1) * s) + 1)),
+            int(min(self.height, np.ceil((rows[-1] + 1) * s) + 1)),
+        )
 
     # -- refinement -----------------------------------------------------------------------
     def refine(self, psi: np.ndarray) -> np.ndarray:

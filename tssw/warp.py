@@ -21,6 +21,7 @@ from tssw.region import face_region, roi_node_mask
 from tssw.solver import tssw_step
 
 METHODS = ("tssw", "mba", "mls-rigid", "mls-similarity", "tps")
+SUBPIXEL_EPS = 1.0 / 64
 
 
 class Warper:
@@ -48,7 +49,7 @@ class Warper:
     stats : dict
         After each call: ``method``, ``points_used`` (feature points that entered the fit),
         ``cg_iterations``, ``residual_rms`` (px, ``f(P) - z`` over the feature points),
-        ``roi`` (x0, y0, x1, y1), ``start_level``, ``motion`` (2x3 or None) and per-stage
+        ``roi`` (x0, y0, x1, y1) where pixels changed (None when none did), ``start_level``, ``motion`` (2x3 or None) and per-stage
         times in ms (``t_solve``, ``t_surface``, ``t_remap``).
     psi : ndarray or None
         The current ``(2, m, n)`` lattices (lattice methods only).
@@ -119,9 +120,9 @@ class Warper:
         field_roi, roi = self._solve(Q, P, gray=gray)
         t0 = time.perf_counter()
         out = frame.copy()
-        x0, y0, x1, y1 = roi
         # A zero field (P == Q) returns the frame untouched, bit for bit.
         if field_roi is not None and np.any(field_roi):
+            x0, y0, x1, y1 = roi
             map_x = field_roi[0] + self._xs[None, x0:x1]
             map_y = field_roi[1] + self._ys[y0:y1, None]
             out[y0:y1, x0:x1] = cv2.remap(
@@ -167,15 +168,22 @@ class Warper:
         if sim is None:
             raise ValueError("cannot fit a similarity between the image and frame points")
         rigid = P @ sim[:, :2].T + sim[:, 2]
-        field_roi, roi = self._solve(P + (Q - rigid), P, gray=None)
+        nonrigid, sub = self._solve(P + (Q - rigid), P, gray=None)
         t0 = time.perf_counter()
+        roi = self._region.roi
+        self.stats["roi"] = roi
         x0, y0, x1, y1 = roi
         gx = self._xs[None, x0:x1]
         gy = self._ys[y0:y1, None]
         sim32 = sim.astype(np.float32)
-        rigid_dx = sim32[0, 0] * gx + sim32[0, 1] * gy + sim32[0, 2] - gx
-        rigid_dy = sim32[1, 0] * gx + sim32[1, 1] * gy + sim32[1, 2] - gy
-        field_roi = field_roi + np.stack([rigid_dx, rigid_dy])
+        field_roi = np.stack(
+            [
+                sim32[0, 0] * gx + sim32[0, 1] * gy + sim32[0, 2] - gx,
+                sim32[1, 0] * gx + sim32[1, 1] * gy + sim32[1, 2] - gy,
+            ]
+        )
+        if nonrigid is not None:
+            field_roi[:, sub[1] - y0 : sub[3] - y0, sub[0] - x0 : sub[2] - x0] += nonrigid
         out = np.zeros((self.height, self.width) + image.shape[2:], image.dtype)
         out[y0:y1, x0:x1] = cv2.remap(
             image, field_roi[0] + gx, field_roi[1] + gy, cv2.INTER_CUBIC,
@@ -194,7 +202,7 @@ class Warper:
         # np.zeros is calloc-backed: untouched pages cost nothing, so a full-frame field is
         # cheap even though only the ROI is written.
         field = np.zeros((2, self.height, self.width), np.float32)
-        if field_roi is not None:
+        if field_roi is not None and roi is not None:
             x0, y0, x1, y1 = roi
             field[:, y0:y1, x0:x1] = field_roi
         return field
@@ -211,6 +219,7 @@ class Warper:
             raise ValueError("no usable point: every landmark pair has a NaN")
         Q, P = Q[ok], P[ok]
         region = face_region(np.vstack([Q, P]), self.height, self.width, self.grid.level)
+        self._region = region
         z = Q - P
         ring = region.ring
         pts = np.vstack([P, ring])
@@ -228,12 +237,13 @@ class Warper:
             raise ValueError("no usable point: every target point is outside the frame")
 
         if self.method in ("tssw", "mba"):
-            field_roi = self._solve_lattice(pts, vals, P, z, region, gray)
+            field_roi, roi = self._solve_lattice(pts, vals, P, z, region, gray)
         else:
-            field_roi = self._solve_baseline(pts, vals, P, z, region)
+            field_roi, roi = self._solve_baseline(pts, vals, P, z, region), region.roi
+        self.stats["roi"] = roi
         self.stats["t_solve"] = 1e3 * (time.perf_counter() - t0) - self.stats.get("t_surface", 0.0)
         self._prev_box = region.face_box
-        return field_roi, region.roi
+        return field_roi, roi
 
     def _solve_lattice(self, pts, vals, P, z, region, gray):
         g = self.grid
@@ -261,9 +271,13 @@ class Warper:
         zin = z[_inside(P, g.height, g.width)]
         self.stats["residual_rms"] = float(np.sqrt(np.mean(np.sum((fit - zin) ** 2, axis=1))))
         t1 = time.perf_counter()
-        field_roi = g.surface(psi, region.roi)
+        # Only where the field reaches 1/64 px: OpenCV's remap quantizes coordinates to
+        # 1/32 px, so smaller displacements give the input pixel anyway.
+        active = g.active_roi(psi, SUBPIXEL_EPS)
+        roi = _intersect(region.roi, active)
+        field_roi = None if roi is None else g.surface(psi, roi)
         self.stats["t_surface"] = 1e3 * (time.perf_counter() - t1)
-        return field_roi
+        return field_roi, roi
 
     def _solve_baseline(self, pts, vals, P, z, region):
         if self.method == "tps":
@@ -285,3 +299,11 @@ class Warper:
 
 def _inside(P, height, width):
     return (P[:, 0] >= -1) & (P[:, 0] <= width) & (P[:, 1] >= -1) & (P[:, 1] <= height)
+
+
+def _intersect(a, b):
+    """Intersection of two (x0, y0, x1, y1) boxes, or None if either is None or it's empty."""
+    if a is None or b is None:
+        return None
+    box = (max(a[0], b[0]), max(a[1], b[1]), min(a[2], b[2]), min(a[3], b[3]))
+    return box if box[0] < box[2] and box[1] < box[3] else None
