@@ -12,9 +12,11 @@ from __future__ import annotations
 
 import numpy as np
 
-# Points that move little with expression: eye corners and the nose (bridge, tip, base).
-# The jaw and the lips are excluded on purpose: they are what the expression mode edits.
-STABLE68 = np.array([36, 39, 42, 45, 27, 28, 29, 30, 31, 33, 35])
+from tssw.landmarks.layout import STABLE
+
+# Points that move little with expression (eye corners, nose; tssw.landmarks.layout). The
+# jaw and the lips are excluded on purpose: they are what the expression mode edits.
+STABLE68 = np.array(STABLE)
 JAW = np.arange(0, 17)
 BROWS = np.arange(17, 27)
 NOSE = np.arange(27, 36)

@@ -1,0 +1,271 @@
+"""Render a clip: frames -> landmarks -> mode -> warper -> composite -> encoder.
+
+Landmarks are tracked once per clip and cached (JSON files in ``$TSSW_CACHE`` or
+``~/.cache/tssw/landmarks``, keyed by the file's content hash), or read from a file the
+user gives. Rendering streams: one thread decodes, the calling thread solves and
+composites, the writer's thread encodes, so memory stays flat in the clip's length.
+Frames without a face are copied unchanged and the warper restarts from MBA when the face
+comes back. The output is written under a temporary name and renamed when complete; a
+failure or a cancel leaves nothing behind.
+"""
+
+from __future__ import annotations
+
+import os
+import queue
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from tssw.errors import Cancelled, LandmarkError, VideoError
+from tssw.modes import Clip, make_mode, warp_rows
+from tssw.warp import METHODS, Warper
+
+
+def cache_dir() -> Path:
+    """Folder of cached landmark files."""
+    env = os.environ.get("TSSW_CACHE")
+    return Path(env) if env else Path.home() / ".cache" / "tssw" / "landmarks"
+
+
+def clip_landmarks(path, *, landmarks=None, progress=None, cancel=None, use_cache=True):
+    """Landmarks of a whole video, from ``landmarks`` (a JSON file), the cache, or tracking.
+
+    Returns
+    -------
+    tssw.landmarks.sequence.LandmarkSequence (forehead points filled in automatically).
+
+    Raises
+    ------
+    LandmarkError when the given file belongs to another video; VideoError for bad video.
+    """
+    from tssw.landmarks import FaceTracker, io
+    from tssw.landmarks.forehead import auto_forehead
+    from tssw.landmarks.sequence import LandmarkSequence, VideoIdentity
+    from tssw.video import open_video
+
+    path = str(path)
+    with open_video(path) as reader:
+        info = reader.info
+        if landmarks is not None:
+            return io.load_json(str(landmarks), info, path)
+        identity = VideoIdentity.from_info(info, path)
+        key = (identity.content_hash or "nohash").split(":")[-1][:24]
+        cached = cache_dir() / f"{key}-{identity.frame_count}.json"
+        if use_cache and cached.is_file():
+            try:
+                return io.load_json(str(cached), info, path)
+            except LandmarkError:
+                pass  # a stale or damaged cache entry is simply recomputed
+        tracker = FaceTracker(fps=float(info.fps))
+        results = tracker.track(reader, progress=progress, cancel=cancel, total=info.frame_count)
+        seq = LandmarkSequence.from_results(identity, results, meta={"tracker": "dlib"})
+    if seq.found.any() and not np.isfinite(seq.forehead).any():
+        seq.forehead = auto_forehead(seq.points)
+    if use_cache:
+        try:
+            cached.parent.mkdir(parents=True, exist_ok=True)
+            io.save_json(seq, str(cached))
+        except OSError:
+            pass  # a read-only home only costs a re-track next time
+    return seq
+
+
+def parse_range(text: str | None, n_frames: int) -> tuple[int, int]:
+    """``"A:B"`` (end exclusive; either side may be empty) -> (a, b) checked against n."""
+    if text is None:
+        return 0, n_frames
+    if isinstance(text, tuple):
+        a, b = text
+    else:
+        parts = str(text).split(":")
+        if len(parts) != 2:
+            raise ValueError(f"range must look like A:B (frames, end exclusive), got {text!r}")
+        try:
+            a = int(parts[0]) if parts[0] else 0
+            b = int(parts[1]) if parts[1] else n_frames
+        except ValueError:
+            raise ValueError(f"range must be two frame numbers A:B, got {text!r}") from None
+    if not 0 <= a < b <= n_frames:
+        raise ValueError(f"range {a}:{b} is not inside the clip's {n_frames} frames")
+    return int(a), int(b)
+
+
+def check_output(input_path, output_path) -> str:
+    """Refuse writing over the input or to an impossible place; create the folder."""
+    out = os.path.abspath(str(output_path))
+    if os.path.exists(out) and os.path.samefile(out, str(input_path)):
+        raise VideoError(f"{output_path}: the output would overwrite the input")
+    if os.path.abspath(str(input_path)) == out:
+        raise VideoError(f"{output_path}: the output would overwrite the input")
+    if not out.lower().endswith((".mp4", ".m4v", ".mov")):
+        raise ValueError(f"output must be an .mp4 file, got {output_path}")
+    folder = os.path.dirname(out)
+    try:
+        os.makedirs(folder, exist_ok=True)
+    except OSError as exc:
+        raise VideoError(f"{folder}: cannot create the output folder ({exc.strerror})") from None
+    if not os.access(folder, os.W_OK):
+        raise VideoError(f"{folder}: output folder is not writable")
+    return out
+
+
+def _decode(reader, a, b, q: queue.Queue, stop: threading.Event):
+    try:
+        for item in reader.frames(a, b):
+            while not stop.is_set():
+                try:
+                    q.put(item, timeout=0.1)
+                    break
+                except queue.Full:
+                    continue
+            if stop.is_set():
+                return
+    except BaseException as exc:  # handed to the solving thread
+        q.put(exc)
+        return
+    q.put(None)
+
+
+def render(
+    input_path,
+    output_path,
+    mode="expression",
+    params: dict | None = None,
+    *,
+    landmarks=None,
+    method: str = "tssw",
+    alpha: float = 0.8,
+    beta: float = 1.0,
+    frame_range=None,
+    progress=None,
+    cancel=None,
+    crf: int = 18,
+    preset: str = "veryfast",
+    landmark_progress=None,
+) -> dict:
+    """Render an edited copy of a video.
+
+    Parameters
+    ----------
+    input_path, output_path : str or Path (the output is an .mp4; its folder is created).
+    mode : a mode name (see :data:`tssw.modes.MODE_NAMES`) or a built mode object.
+    params : keyword parameters of the mode when ``mode`` is a name.
+    landmarks : a landmarks JSON file for the input, or None to track (cached).
+    method, alpha, beta : the warper's (see :class:`tssw.Warper`).
+    frame_range : "A:B" or (a, b), frames ``a <= t < b``; None for all.
+    progress : callable(done, total) for rendered frames; ``landmark_progress`` likewise
+        for tracking.
+    cancel : object with ``is_set()``; when set the render stops and raises Cancelled.
+
+    Returns
+    -------
+    dict with ``frames``, ``faces`` (frames edited), ``seconds``, ``fps`` and per-stage
+    median milliseconds (``ms_targets``, ``ms_warp``, ``ms_composite``).
+    """
+    from tssw.video import VideoWriter, open_video
+
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
+    if not os.path.isfile(str(input_path)):
+        raise VideoError(f"{input_path}: no such file")
+    out = check_output(input_path, output_path)
+    mode = make_mode(mode, **(params or {})) if isinstance(mode, str) else mode
+    with open_video(str(input_path)) as reader:
+        info = reader.info
+        a, b = parse_range(frame_range, info.frame_count)
+        Warper(info.height, info.width, alpha=alpha, beta=beta, method=method)  # validates
+        for src in getattr(mode, "source_paths", ()):
+            check_output(src, output_path)  # never overwrite a source clip either
+            mode.attach_landmarks(src, clip_landmarks(src, progress=landmark_progress,
+                                                      cancel=cancel))  # fmt: skip
+        seq = clip_landmarks(input_path, landmarks=landmarks, progress=landmark_progress,
+                             cancel=cancel)  # fmt: skip
+        forehead = seq.forehead if np.isfinite(seq.forehead).any() else None
+        clip = Clip(seq.points, forehead, (info.height, info.width), float(info.fps))
+        mode.prepare(clip)
+        ts = reader.timestamps()
+        t1 = ts[b - 1] + 1.0 / float(info.fps)
+        writer = VideoWriter(
+            out, info.width, info.height, info.fps, crf=crf, preset=preset,
+            audio_source=str(input_path) if info.has_audio else None,
+            audio_range=(float(ts[a]), float(t1)), input_path=str(input_path),
+        )  # fmt: skip
+        t_start = time.perf_counter()
+        try:
+            stats = _loop(reader, writer, mode, clip, a, b, method, alpha, beta,
+                          progress, cancel)  # fmt: skip
+        except BaseException:
+            writer.abort()
+            raise
+        finally:
+            getattr(mode, "close", lambda: None)()
+        writer.close()
+    # End to end includes the encoder's tail (flushed at close).
+    stats["seconds"] = time.perf_counter() - t_start
+    stats["fps"] = stats["frames"] / max(stats["seconds"], 1e-9)
+    return stats
+
+
+def _loop(reader, writer, mode, clip, a, b, method, alpha, beta, progress, cancel) -> dict:
+    H, W = clip.size
+    warper = Warper(H, W, alpha=alpha, beta=beta, method=method)
+    warps = getattr(mode, "warps", True)
+    q: queue.Queue = queue.Queue(maxsize=8)
+    stop = threading.Event()
+    thread = threading.Thread(target=_decode, args=(reader, a, b, q, stop), daemon=True)
+    thread.start()
+    times = {"targets": [], "warp": [], "composite": []}
+    faces, done, fresh = 0, 0, True
+    start = time.perf_counter()
+    try:
+        while True:
+            item = q.get()
+            if item is None:
+                break
+            if isinstance(item, BaseException):
+                raise item
+            t, frame = item
+            if cancel is not None and cancel.is_set():
+                raise Cancelled("rendering was cancelled; no output was written")
+            out = frame
+            if clip.has_face()[t]:
+                t0 = time.perf_counter()
+                Q = clip.control_points(t)
+                P = mode.targets(t, Q)
+                image, S = mode.source_image(t, frame)
+                t1 = time.perf_counter()
+                warped = image
+                if warps:
+                    if fresh:
+                        warper.reset()
+                    rows = warp_rows(len(P))
+                    try:
+                        warped, _ = warper.warp(image, S[rows], P[rows])
+                    except ValueError:  # every target outside the frame: leave it be
+                        warped = None
+                t2 = time.perf_counter()
+                if warped is not None:
+                    out = mode.composite(t, frame, warped, Q, P)
+                    faces += 1
+                    fresh = False
+                else:
+                    fresh = True
+                times["targets"].append(t1 - t0)
+                times["warp"].append(t2 - t1)
+                times["composite"].append(time.perf_counter() - t2)
+            else:
+                fresh = True  # the face is gone: restart from MBA when it returns
+            writer.write(out)
+            done += 1
+            if progress is not None:
+                progress(done, b - a)
+    finally:
+        stop.set()
+        thread.join(timeout=5)
+    seconds = time.perf_counter() - start
+    med = {f"ms_{k}": 1e3 * float(np.median(v)) if v else 0.0 for k, v in times.items()}
+    return {"frames": done, "faces": faces, "seconds": seconds,
+            "fps": done / max(seconds, 1e-9), **med}  # fmt: skip
