@@ -1,0 +1,75 @@
+"""``tssw landmarks VIDEO -o landmarks.json``: track the face's 68 landmarks in every frame."""
+
+from __future__ import annotations
+
+import os
+import sys
+
+from tssw.errors import TsswError
+
+
+def register(subparsers) -> None:
+    """Add the ``landmarks`` sub-command."""
+    p = subparsers.add_parser(
+        "landmarks",
+        help="track face landmarks through a video",
+        description="Detect the face (dlib HOG) and track its 68 iBUG landmarks through "
+        "every frame, with 7 forehead points; frames without the face are kept as missing. "
+        "Writes versioned JSON (or CSV when the output ends in .csv).",
+    )
+    p.add_argument("video", help="video file, image, folder of images or pattern")
+    p.add_argument("-o", "--output", required=True, help="output .json (or .csv) file")
+    p.add_argument(
+        "--every", type=int, default=30, metavar="N", help="run the detector every N frames"
+    )
+    p.add_argument(
+        "--track", type=int, default=0, metavar="K", help="face track to keep (0 = largest)"
+    )
+    p.add_argument(
+        "--one-euro",
+        action="store_true",
+        help="smooth the points with a One Euro filter (off: TSSW smooths the warp itself)",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    """Track, then write the output atomically; exit 0, or 1 with a message."""
+    from tssw.cli._progress import ProgressBar
+    from tssw.landmarks.io import save_csv, save_json
+    from tssw.landmarks.pipeline import track_video
+
+    if args.every < 1:
+        raise ValueError(f"--every must be at least 1, got {args.every}")
+    if args.track < 0:
+        raise ValueError(f"--track must be 0 or more, got {args.track}")
+    out = os.path.abspath(args.output)
+    if os.path.exists(args.video) and os.path.exists(out) and os.path.samefile(args.video, out):
+        raise TsswError("the output would overwrite the input video")
+    if not os.path.isdir(os.path.dirname(out)):
+        raise TsswError(f"output folder does not exist: {os.path.dirname(out)}")
+    bar = None if args.quiet else ProgressBar(None, label="landmarks")
+    try:
+        seq = track_video(
+            args.video,
+            every=args.every,
+            track=args.track,
+            one_euro={"min_cutoff": 1.0, "beta": 0.05} if args.one_euro else None,
+            progress=bar.update if bar else None,
+        )
+    except BaseException:
+        if bar and bar.done:
+            bar.stream.write("\n")  # end the bar's line before main() prints the message
+        raise
+    if bar:
+        bar.close()
+    (save_csv if out.lower().endswith(".csv") else save_json)(seq, out)
+    found = int(seq.found.sum())
+    print(
+        f"{args.output}: {len(seq)} frames, face in {found} "
+        f"({len(seq) - found} without), track {args.track}, "
+        f"{seq.meta.get('detections')} detector runs",
+        file=sys.stderr,
+    )
+    return 0

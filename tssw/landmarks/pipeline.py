@@ -1,0 +1,64 @@
+"""Track a whole video into a :class:`LandmarkSequence` (what ``tssw landmarks`` runs)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from tssw.landmarks.detector import DlibDetector
+from tssw.landmarks.forehead import auto_forehead
+from tssw.landmarks.sequence import LandmarkSequence, VideoIdentity
+from tssw.landmarks.tracker import FaceTracker
+
+
+def track_video(
+    path: str,
+    every: int = 30,
+    track: int | None = None,
+    one_euro: dict | None = None,
+    detector: DlibDetector | None = None,
+    progress: Callable[[int, int | None], None] | None = None,
+    cancel=None,
+) -> LandmarkSequence:
+    """Detect and track the face of ``path`` in every frame, with forehead points.
+
+    Parameters
+    ----------
+    path : str
+        Anything :func:`tssw.video.open_video` reads.
+    every, track : see :class:`FaceTracker`
+    one_euro : dict or None
+        One Euro filter settings (``min_cutoff``, ``beta``, ``d_cutoff``); None = raw fits.
+    progress, cancel : see :meth:`FaceTracker.track`
+
+    Returns
+    -------
+    LandmarkSequence with points, confidence, track ids and auto-placed forehead points
+    (placed on the first frame with a face, moved by the smoothed head pose).
+
+    Raises
+    ------
+    VideoError for unreadable input, Cancelled when cancelled, LandmarkError when the
+    decoded frames disagree with the video's frame count.
+    """
+    from tssw.video import open_video
+
+    with open_video(path) as reader:
+        info = reader.info
+        fps = float(info.fps) if info.fps else 25.0
+        tracker = FaceTracker(
+            detector, every=every, track=track, filter=one_euro and dict(one_euro), fps=fps
+        )
+        video = VideoIdentity.from_info(info, path)
+        results = tracker.track(reader, progress=progress, cancel=cancel, total=info.frame_count)
+        meta = {
+            "tool": "tssw landmarks",
+            "detector": "dlib HOG frontal + shape_predictor_68_face_landmarks",
+            "every": every,
+            "track": 0 if track is None else track,
+            "one_euro": one_euro,
+        }
+        seq = LandmarkSequence.from_results(video, results, meta)
+    seq.meta["detections"] = tracker.stats["detections"]
+    seq.meta["frames_without_face"] = tracker.stats["lost_frames"]
+    seq.forehead = auto_forehead(seq.points)
+    return seq
