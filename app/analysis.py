@@ -1,0 +1,105 @@
+"""Generator bodies of the background analyses (run by superqt GeneratorWorkers).
+
+Each yields small messages the GUI thread applies to the model; closing the generator (the
+worker's ``quit``) stops the work at the next frame.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from app.engine import make_mode, open_clip
+from tssw.modes.base import Clip, warp_rows
+
+THUMB_HEIGHT = 44
+CHUNK = 5  # frames per "points" message: fewer signals, still a live timeline
+
+
+def landmark_analysis(path: str, thumb_every: int | None = None):
+    """Track the face through ``path``; yields messages for the GUI thread.
+
+    Yields
+    ------
+    ("thumb", t, (h, w, 3) uint8 BGR) : a thumbnail every ``thumb_every`` frames.
+    ("points", start, (k, 68, 2) float, (k,) float) : landmarks and confidences.
+    ("progress", done, total)
+    """
+    import cv2
+
+    from tssw.landmarks import FaceTracker
+
+    reader, info = open_clip(path)
+    n = info.frame_count
+    every = thumb_every or max(1, n // 60)
+    scale = THUMB_HEIGHT / info.height
+    tracker = FaceTracker(fps=float(info.fps))
+    thumbs: list = []
+
+    def frames():
+        for t, frame in reader.frames():
+            if t % every == 0:
+                thumbs.append(
+                    (t, cv2.resize(frame, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA))
+                )
+            yield frame
+
+    pts, conf, start = [], [], 0
+    try:
+        for res in tracker.track(frames(), total=n):
+            while thumbs:
+                t, img = thumbs.pop(0)
+                yield ("thumb", t, img)
+            pts.append(res.points)
+            conf.append(res.confidence)
+            if len(pts) == CHUNK or res.index == n - 1:
+                yield ("points", start, np.array(pts), np.array(conf))
+                yield ("progress", res.index + 1, n)
+                start, pts, conf = res.index + 1, [], []
+        if pts:
+            yield ("points", start, np.array(pts), np.array(conf))
+    finally:
+        reader.close()
+
+
+def warp_analysis(spec, size: tuple[int, int], fps: float, level: int = 6):
+    """Run the warper through the whole clip for the per-frame curves.
+
+    Yields ``("warp", t, cg_iterations, residual_rms, jitter)`` per frame with a face:
+    ``jitter`` is the RMS over the ROI of the change of the displacement field from the
+    previous frame (px), the quantity TSSW is meant to keep small. Only geometric modes
+    are analysed (they need no pixels); other modes yield nothing.
+    """
+    from tssw.modes.base import GeometricMode
+    from tssw.warp import Warper
+
+    clip = Clip(points=spec.points, forehead=spec.forehead, size=size, fps=fps)
+    mode = make_mode(spec.mode, dict(spec.mode_params))
+    if not isinstance(mode, GeometricMode):
+        return
+    mode.prepare(clip)
+    h, w = size
+    warper = Warper(h, w, level, spec.alpha, spec.beta, spec.method)
+    has_face = clip.has_face()
+    prev = None
+    for t in range(clip.n_frames):
+        if not has_face[t]:
+            warper.reset()
+            prev = None
+            continue
+        Q = clip.control_points(t)
+        P = mode.targets(t, Q)
+        rows = warp_rows(len(P))
+        fld = warper.field(Q[rows], P[rows])
+        x0, y0, x1, y1 = warper.stats["roi"]
+        jitter = np.nan
+        if prev is not None:
+            d = fld[:, y0:y1, x0:x1] - prev[:, y0:y1, x0:x1]
+            jitter = float(np.sqrt(np.mean(np.sum(d * d, axis=0))))
+        prev = fld
+        yield (
+            "warp",
+            t,
+            int(warper.stats.get("cg_iterations", 0)),
+            float(warper.stats.get("residual_rms", np.nan)),
+            jitter,
+        )

@@ -1,0 +1,250 @@
+"""The editor's one door to the engine: open clips, build modes, compute previews.
+
+Everything here runs on worker threads (except :func:`open_clip`, which only probes) and
+uses only ``tssw``'s public API. The preview of frame ``t`` follows the pipeline's per-frame
+order (``mode.targets`` -> ``mode.source_image`` -> ``Warper`` -> ``mode.composite``), but
+TSSW is warmed up from a short window before ``t`` (MBA at ``t - warmup``, TSSW steps to
+``t``) instead of from the first frame, so a slider move costs a few solves, not a clip.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from app.project import ClipInfo
+from tssw.errors import TsswError
+from tssw.modes.base import Clip, GeometricMode, warp_rows
+
+WARMUP = 8
+
+
+def open_clip(path: str):
+    """Open ``path`` with the engine's reader; returns ``(reader, ClipInfo)``.
+
+    Raises TsswError (VideoError) with the reason when it is not a usable video.
+    """
+    from tssw.video import open_video
+
+    reader = open_video(path, cache_size=24)
+    info = reader.info
+    return reader, ClipInfo(
+        path=str(path),
+        width=int(info.width),
+        height=int(info.height),
+        fps=info.fps,
+        frame_count=int(info.frame_count),
+    )
+
+
+def make_mode(name: str, params: dict):
+    """Build the engine's mode object from the project's settings for ``name``."""
+    try:
+        if name == "expression":
+            from tssw.modes.expression import ExpressionMode, ExpressionParams
+
+            return ExpressionMode(ExpressionParams(c=float(params["c"])))
+        if name == "beauty":
+            from tssw.modes.beauty import BeautyMode, BeautyParams
+
+            return BeautyMode(
+                BeautyParams(strength=float(params["strength"]), sex=params["subset"])
+            )
+        if name == "makeup":
+            from tssw.modes.makeup import MakeupMode, MakeupParams
+
+            if not params.get("template") and not params.get("skin_only"):
+                raise ValueError("makeup needs a template photo: drop one on the window")
+            return MakeupMode(MakeupParams(**_known(MakeupParams, params)))
+        if name == "replacement":
+            from tssw.modes.replacement import ReplacementMode, ReplacementParams
+
+            if not params.get("source"):
+                raise ValueError("replacement needs a source clip: drop a video on the window")
+            return ReplacementMode(ReplacementParams(**_known(ReplacementParams, params)))
+    except ImportError as exc:
+        raise TsswError(f"the {name} mode is not available in this engine yet ({exc})") from exc
+    raise ValueError(f"unknown mode {name!r}")
+
+
+def _known(params_cls, values: dict) -> dict:
+    """The subset of ``values`` that ``params_cls`` (a dataclass) accepts."""
+    names = set(getattr(params_cls, "__dataclass_fields__", {}))
+    return {k: v for k, v in values.items() if k in names}
+
+
+@dataclass(frozen=True)
+class PreviewSpec:
+    """Everything a preview depends on, snapshotted on the GUI thread.
+
+    ``points`` (T, 68, 2) and ``forehead`` (T, 7, 2) or None are read-only copies shared by
+    every request of the same ``version``.
+    """
+
+    mode: str
+    mode_params: tuple  # sorted (key, value) pairs, hashable
+    alpha: float
+    beta: float
+    method: str
+    points: np.ndarray = field(compare=False, repr=False)
+    forehead: np.ndarray | None = field(compare=False, repr=False)
+    version: int = 0
+    warmup: int = WARMUP
+    compare_mba: bool = False
+
+    def mode_key(self) -> tuple:
+        return (self.mode, self.mode_params, self.version)
+
+    def warp_key(self) -> tuple:
+        return self.mode_key() + (self.alpha, self.beta, self.method)
+
+
+@dataclass(frozen=True)
+class FrameRequest:
+    """Show frame ``t``; compute its preview when ``preview`` is given."""
+
+    t: int
+    preview: PreviewSpec | None = None
+    issued: float = 0.0  # time.perf_counter() on the GUI thread, for latency figures
+
+
+@dataclass
+class PreviewResult:
+    """A computed preview of frame ``t``.
+
+    Attributes
+    ----------
+    edited, mba : (H, W, 3) uint8 BGR; ``mba`` (per-frame MBA) only when asked for.
+    Q, P : (68 + F, 2) detected points and the mode's targets (None without a face).
+    field : (2, H, W) float32 backward displacement (dx, dy) of the final step.
+    stats : the warper's stats of the final step.
+    warmup : frames stepped before ``t`` in this request (0: MBA at ``t``, unless
+        ``reused_state``: then the state of frame ``t - 1 - warmup`` was continued).
+    compute_ms : time spent in the worker.
+    """
+
+    t: int
+    edited: np.ndarray
+    mba: np.ndarray | None
+    Q: np.ndarray | None
+    P: np.ndarray | None
+    field: np.ndarray | None
+    stats: dict
+    warmup: int
+    compute_ms: float
+    reused_state: bool = False
+
+
+class PreviewComputer:
+    """Lives on the preview worker: owns a reader, the prepared mode and warm warper state."""
+
+    def __init__(self, path: str, level: int = 6) -> None:
+        self.reader, self.info = open_clip(path)
+        self.level = level
+        self._mode = None
+        self._mode_key = None
+        self._warper = None
+        self._warp_key = None
+        self._last_t = -10
+        self._clip: Clip | None = None
+
+    def close(self) -> None:
+        self.reader.close()
+
+    def frame(self, request: FrameRequest) -> np.ndarray:
+        return self.reader.frame(request.t)
+
+    # ---- preview -----------------------------------------------------------------------
+    def _prepare(self, spec: PreviewSpec):
+        if self._mode_key != spec.mode_key():
+            if self._mode is not None and hasattr(self._mode, "close"):
+                self._mode.close()
+            self._mode, self._mode_key = None, None
+            self._clip = Clip(
+                points=spec.points,
+                forehead=spec.forehead,
+                size=(self.info.height, self.info.width),
+                fps=float(self.info.fps),
+            )
+            mode = make_mode(spec.mode, dict(spec.mode_params))
+            mode.prepare(self._clip)
+            self._mode, self._mode_key = mode, spec.mode_key()
+            self._warp_key = None
+        return self._mode, self._clip
+
+    def _new_warper(self, spec: PreviewSpec, method: str):
+        from tssw.warp import Warper
+
+        return Warper(self.info.height, self.info.width, self.level, spec.alpha, spec.beta, method)
+
+    def _step(self, mode, clip, warper, t: int, frame: np.ndarray | None, final: bool):
+        """One pipeline step on frame ``t``; returns (edited, field, Q, P) or field only."""
+        Q = clip.control_points(t)
+        P = mode.targets(t, Q)
+        rows = warp_rows(len(P))
+        geometric = isinstance(mode, GeometricMode)
+        if not final and geometric:
+            # Warm-up of a geometric mode needs only the lattice, not the pixels.
+            warper.field(Q[rows], P[rows])
+            return None
+        if frame is None:
+            frame = self.reader.frame(t)
+        image, S = mode.source_image(t, frame)
+        if image.shape[:2] == frame.shape[:2] and image is frame:
+            warped, fld = warper.warp(image, S[rows], P[rows])
+        else:
+            warped, fld = warper.warp_image(image, S[rows], P[rows])
+        if not final:
+            return None
+        return mode.composite(t, frame, warped, Q, P), fld, Q, P
+
+    def preview(self, request: FrameRequest) -> PreviewResult:
+        t0 = time.perf_counter()
+        spec, t = request.preview, request.t
+        frame = self.reader.frame(t)
+        mode, clip = self._prepare(spec)
+        has_face = clip.has_face()
+        if not has_face[t]:
+            self._warp_key = None
+            return PreviewResult(t, frame, None, None, None, None, {}, 0, _ms(t0))
+        # The warm-up window stops at the last face-less frame: the pipeline restarts
+        # from MBA when a face returns, so the preview must too.
+        start = t
+        while start > 0 and t - start < spec.warmup and has_face[start - 1]:
+            start -= 1
+        reused = False
+        warper = self._warper
+        if self._warp_key == spec.warp_key() and start <= self._last_t + 1 <= t:
+            # Playback or stepping forward: continue from the state we already have.
+            start, reused = self._last_t + 1, True
+        else:
+            warper = self._new_warper(spec, spec.method)
+        for s in range(start, t):
+            self._step(mode, clip, warper, s, None, final=False)
+        edited, fld, Q, P = self._step(mode, clip, warper, t, frame, final=True)
+        stats = dict(warper.stats)
+        self._warper, self._warp_key, self._last_t = warper, spec.warp_key(), t
+        mba_img = None
+        if spec.compare_mba:
+            mba_warper = self._new_warper(spec, "mba")
+            mba_img = self._step(mode, clip, mba_warper, t, frame, final=True)[0]
+        return PreviewResult(t, edited, mba_img, Q, P, fld, stats, t - start, _ms(t0), reused)
+
+
+def _ms(t0: float) -> float:
+    return 1e3 * (time.perf_counter() - t0)
+
+
+def snapshot_points(project) -> tuple[np.ndarray, np.ndarray | None]:
+    """Read-only copies of the project's landmarks (T, 68, 2) and forehead (T, 7, 2)."""
+    pts = project.all_landmarks()
+    pts.setflags(write=False)
+    forehead = None
+    if project.forehead_edits or np.isfinite(project.forehead).any():
+        forehead = np.array(project.forehead)
+        for t, p in project.forehead_edits.items():
+            forehead[t] = p
+        forehead.setflags(write=False)
+    return pts, forehead

@@ -1,0 +1,159 @@
+"""The mode picker and each mode's own controls (one small page per mode)."""
+
+from __future__ import annotations
+
+import os
+
+from PySide6.QtWidgets import (
+    QButtonGroup,
+    QCheckBox,
+    QComboBox,
+    QFileDialog,
+    QFormLayout,
+    QHBoxLayout,
+    QLabel,
+    QPushButton,
+    QRadioButton,
+    QSpinBox,
+    QStackedWidget,
+    QVBoxLayout,
+    QWidget,
+)
+
+from app.panels._binding import bind, labeled_slider
+from app.project import MODES, Project
+
+LABELS = {
+    "expression": "Expression",
+    "beauty": "Beauty",
+    "makeup": "Makeup",
+    "replacement": "Replacement",
+}
+
+
+class ModePanel(QWidget):
+    """Radio buttons pick the mode; the stacked page below holds that mode's settings."""
+
+    def __init__(self, project: Project, parent=None) -> None:
+        super().__init__(parent)
+        self.project = project
+        layout = QVBoxLayout(self)
+        picker = QHBoxLayout()
+        self.buttons = QButtonGroup(self)
+        for i, mode in enumerate(MODES):
+            button = QRadioButton(LABELS[mode])
+            button.setObjectName(f"mode_{mode}")
+            self.buttons.addButton(button, i)
+            picker.addWidget(button)
+        layout.addLayout(picker)
+        self.pages = QStackedWidget()
+        self.controls: dict[str, dict[str, QWidget]] = {}
+        for mode in MODES:
+            self.pages.addWidget(getattr(self, f"_page_{mode}")())
+        layout.addWidget(self.pages)
+        self.buttons.idClicked.connect(lambda i: project.set_mode(MODES[i]))
+        project.mode_changed.connect(self._show_mode)
+        project.params_changed.connect(self._refresh_files)
+        self._show_mode(project.mode)
+
+    def _show_mode(self, mode: str) -> None:
+        i = MODES.index(mode)
+        self.buttons.button(i).setChecked(True)
+        self.pages.setCurrentIndex(i)
+        self._refresh_files()
+
+    def _param(self, mode: str, name: str):
+        return self.project.mode_params[mode][name]
+
+    def _slider(self, form, mode, name, label, lo, hi, decimals=2):
+        slider = labeled_slider(lo, hi, decimals)
+        slider.setObjectName(f"{mode}_{name}")
+        bind(
+            slider,
+            lambda: float(self._param(mode, name)),
+            lambda v: self.project.set_mode_param(name, v, mode),
+            self.project.params_changed,
+        )
+        form.addRow(label, slider)
+        self.controls.setdefault(mode, {})[name] = slider
+        return slider
+
+    # ---- pages -------------------------------------------------------------------------
+    def _page_expression(self) -> QWidget:
+        page = QWidget()
+        form = QFormLayout(page)
+        self._slider(form, "expression", "c", "c (exaggerate > 1)", 0.1, 3.0)
+        form.addRow(QLabel("c < 1 neutralizes the mouth and chin, c = 1 leaves them."))
+        return page
+
+    def _page_beauty(self) -> QWidget:
+        page = QWidget()
+        form = QFormLayout(page)
+        self._slider(form, "beauty", "strength", "strength", 0.0, 1.0)
+        subset = QComboBox()
+        subset.setObjectName("beauty_subset")
+        for code, text in (("F", "female faces"), ("M", "male faces"), ("any", "all faces")):
+            subset.addItem(text, code)
+        subset.setCurrentIndex(max(0, subset.findData(self._param("beauty", "subset"))))
+        subset.currentIndexChanged.connect(
+            lambda i: self.project.set_mode_param("subset", subset.itemData(i), "beauty")
+        )
+        form.addRow("training subset", subset)
+        self.controls.setdefault("beauty", {})["subset"] = subset
+        return page
+
+    def _page_makeup(self) -> QWidget:
+        page = QWidget()
+        form = QFormLayout(page)
+        self.template_label = QLabel()
+        self.template_label.setWordWrap(True)
+        choose = QPushButton("Choose template photo...")
+        choose.clicked.connect(self._choose_template)
+        form.addRow("template", self.template_label)
+        form.addRow("", choose)
+        self._slider(form, "makeup", "detail_weight", "skin detail", 0.0, 1.0)
+        self._slider(form, "makeup", "colour_weight", "colour", 0.0, 1.0)
+        skin = QCheckBox("skin-only smoothing (no template)")
+        skin.setChecked(bool(self._param("makeup", "skin_only")))
+        skin.toggled.connect(lambda v: self.project.set_mode_param("skin_only", v, "makeup"))
+        form.addRow(skin)
+        return page
+
+    def _page_replacement(self) -> QWidget:
+        page = QWidget()
+        form = QFormLayout(page)
+        self.source_label = QLabel()
+        self.source_label.setWordWrap(True)
+        choose = QPushButton("Choose source clip...")
+        choose.clicked.connect(self._choose_source)
+        form.addRow("source", self.source_label)
+        form.addRow("", choose)
+        offset = QSpinBox()
+        offset.setObjectName("replacement_offset")
+        offset.setRange(-100000, 100000)
+        offset.setValue(int(self._param("replacement", "offset")))
+        offset.valueChanged.connect(
+            lambda v: self.project.set_mode_param("offset", int(v), "replacement")
+        )
+        form.addRow("time offset (frames)", offset)
+        return page
+
+    def _refresh_files(self) -> None:
+        t = self._param("makeup", "template")
+        s = self._param("replacement", "source")
+        self.template_label.setText(os.path.basename(t) if t else "none: drop a face photo")
+        self.source_label.setText(os.path.basename(s) if s else "none: drop a video")
+
+    def _choose_template(self) -> None:
+        path, _ = QFileDialog.getOpenFileName(
+            self, "Template photo", "", "Images (*.png *.jpg *.jpeg *.bmp)"
+        )
+        if path:
+            self.project.set_mode_param("template", path, "makeup")
+
+    def _choose_source(self) -> None:
+        path, _ = QFileDialog.getOpenFileName(
+            self, "Source clip", "", "Videos (*.mp4 *.mov *.avi *.mpg *.mkv *.wmv)"
+        )
+        if path:
+            self.project.set_mode_param("source", path, "replacement")

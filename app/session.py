@@ -1,0 +1,222 @@
+"""The controller between the project model, the workers and the views.
+
+It opens clips, starts the landmark and warp analyses, turns every model change into a
+preview request (newest wins) and routes results back to the views. No engine work runs
+here: it all happens in :mod:`app.engine` / :mod:`app.analysis` on worker threads.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from PySide6.QtCore import QObject, QThreadPool, QTimer, Signal
+from PySide6.QtGui import QUndoStack
+
+from app import analysis
+from app.engine import FrameRequest, PreviewComputer, PreviewSpec, open_clip, snapshot_points
+from app.project import Project
+from app.workers import PreviewService, start_generator, wait_for
+from tssw.errors import TsswError
+
+
+class Session(QObject):
+    """Signals
+    -------
+    frame_shown(int, object, object) : (t, original, edited or None) to display.
+    preview_shown(object, object) : (request, PreviewResult) applied to the views.
+    analysis_progress(int, int) : landmark analysis (done, total).
+    message(str, str) : (title, text) for the user.
+    status(str) : a short status-bar text.
+    """
+
+    frame_shown = Signal(int, object, object)
+    preview_shown = Signal(object, object)
+    analysis_progress = Signal(int, int)
+    analysis_done = Signal()
+    warp_done = Signal()
+    message = Signal(str, str)
+    status = Signal(str)
+
+    def __init__(self, project: Project | None = None, parent: QObject | None = None) -> None:
+        super().__init__(parent)
+        pool = QThreadPool.globalInstance()
+        # The preview worker holds one pool thread for the session's life; analyses and
+        # exports need their own, whatever the core count.
+        pool.setMaxThreadCount(max(pool.maxThreadCount(), 4))
+        self.project = project or Project(self)
+        self.undo = QUndoStack(self)
+        self.preview = PreviewService(self)
+        self.preview.frame_ready.connect(self._on_frame)
+        self.preview.preview_ready.connect(self._on_preview)
+        self.preview.failed.connect(self.status)
+        self.preview.crashed.connect(lambda text: self.message.emit("Preview stopped", text))
+        self.compare_mba = False
+        self.warmup = 8
+        self.analysis_worker = None
+        self.warp_worker = None
+        self.original: np.ndarray | None = None
+        self.result = None  # the PreviewResult on screen
+        self._spec_cache: tuple[int, tuple, PreviewSpec] | None = None
+        self.last_latency_ms = {"frame": np.nan, "preview": np.nan}
+        p = self.project
+        p.frame_changed.connect(lambda _: self.request())
+        p.params_changed.connect(self._on_params)
+        p.edits_changed.connect(lambda _: self._on_params())
+        p.landmarks_changed.connect(self._on_landmarks)
+        self._warp_timer = QTimer(self, singleShot=True, interval=700)
+        self._warp_timer.timeout.connect(self.start_warp_analysis)
+
+    # ---- clips -------------------------------------------------------------------------
+    def open(self, path: str, analyse: bool = True) -> bool:
+        """Open a clip; on failure the project is untouched and a message says why."""
+        try:
+            reader, info = open_clip(path)
+            reader.close()
+            if info.frame_count < 1:
+                raise TsswError(f"{path} has no frames")
+            computer = PreviewComputer(path)
+        except TsswError as exc:
+            self.message.emit("Cannot open this file", str(exc))
+            return False
+        self.stop_workers()
+        self.undo.clear()
+        self.original, self.result = None, None
+        self.project.set_clip(info)
+        self.preview.start(computer)
+        self.request()
+        if analyse:
+            self.start_analysis()
+        return True
+
+    def close(self) -> None:
+        self.stop_workers()
+
+    def stop_workers(self) -> None:
+        self._warp_timer.stop()
+        for name in ("analysis_worker", "warp_worker"):
+            worker = getattr(self, name)
+            if worker is not None:
+                worker.quit()
+                wait_for(worker)
+                setattr(self, name, None)
+        self.preview.stop()
+
+    @property
+    def busy(self) -> bool:
+        return self.analysis_worker is not None or self.warp_worker is not None
+
+    # ---- landmark analysis ---------------------------------------------------------------
+    def start_analysis(self) -> None:
+        info = self.project.info
+        self.analysis_worker = start_generator(
+            analysis.landmark_analysis,
+            info.path,
+            on_yield=self._on_analysis,
+            on_error=lambda exc: self.message.emit("Landmark analysis failed", str(exc)),
+            on_done=self._analysis_finished,
+        )
+
+    def _on_analysis(self, item) -> None:
+        kind = item[0]
+        if kind == "points":
+            _, start, pts, conf = item
+            self.project.set_detected(start, pts, conf)
+        elif kind == "thumb":
+            self.thumbnail = item[1:]
+            self.thumbnail_ready.emit(*item[1:])
+        elif kind == "progress":
+            self.analysis_progress.emit(item[1], item[2])
+
+    thumbnail_ready = Signal(int, object)
+
+    def _analysis_finished(self) -> None:
+        self.analysis_worker = None
+        self.analysis_done.emit()
+        self._warp_timer.start()
+
+    # ---- warp analysis (per-frame curves) ------------------------------------------------
+    def start_warp_analysis(self) -> None:
+        if self.warp_worker is not None:
+            self.warp_worker.quit()
+            wait_for(self.warp_worker)
+            self.warp_worker = None
+        spec = self.spec()
+        info = self.project.info
+        if spec is None or info is None or self.analysis_worker is not None:
+            return
+        self.warp_started.emit()
+        self.warp_worker = start_generator(
+            analysis.warp_analysis,
+            spec,
+            (info.height, info.width),
+            float(info.fps),
+            on_yield=self.warp_value.emit,
+            on_error=lambda exc: self.status.emit(f"warp analysis: {exc}"),
+            on_done=self._warp_finished,
+        )
+
+    warp_started = Signal()
+    warp_value = Signal(object)
+
+    def _warp_finished(self) -> None:
+        self.warp_worker = None
+        self.warp_done.emit()
+
+    # ---- preview requests ----------------------------------------------------------------
+    def spec(self) -> PreviewSpec | None:
+        """Snapshot of everything the preview depends on (None before any landmarks)."""
+        p = self.project
+        if p.info is None or not p.analysed.any():
+            return None
+        params = tuple(sorted(p.mode_params[p.mode].items()))
+        key = (p.version, (p.mode, params, p.alpha, p.beta, p.method, self.warmup,
+                           self.compare_mba))  # fmt: skip
+        if self._spec_cache is not None and self._spec_cache[:2] == key:
+            return self._spec_cache[2]
+        points, forehead = snapshot_points(p)
+        spec = PreviewSpec(
+            p.mode, params, p.alpha, p.beta, p.method, points, forehead, p.version,
+            self.warmup, self.compare_mba,
+        )  # fmt: skip
+        self._spec_cache = (*key, spec)
+        return spec
+
+    def request(self) -> None:
+        p = self.project
+        if p.info is None:
+            return
+        t = p.current_frame
+        spec = self.spec() if p.analysed[t] else None
+        self.preview.request(FrameRequest(t, spec, time.perf_counter()))
+
+    def _on_params(self) -> None:
+        self.request()
+        if self.analysis_worker is None:
+            self._warp_timer.start()  # debounced: restart the curves after the user stops
+
+    def _on_landmarks(self, a: int, b: int) -> None:
+        if a <= self.project.current_frame < b or self.result is None:
+            self.request()
+
+    def set_compare_mba(self, on: bool) -> None:
+        self.compare_mba = bool(on)
+        self.request()
+
+    def _on_frame(self, request: FrameRequest, frame: np.ndarray) -> None:
+        if request.t != self.project.current_frame:
+            return  # the user has moved on
+        self.last_latency_ms["frame"] = 1e3 * (time.perf_counter() - request.issued)
+        self.original = frame
+        keep = self.result is not None and self.result.t == request.t
+        self.frame_shown.emit(request.t, frame, self.result.edited if keep else None)
+
+    def _on_preview(self, request: FrameRequest, result) -> None:
+        if request.t != self.project.current_frame:
+            return
+        current = self.spec()
+        if current is not None and request.preview is not None and request.preview != current:
+            return  # stale parameters: a newer request is on its way
+        self.last_latency_ms["preview"] = 1e3 * (time.perf_counter() - request.issued)
+        self.result = result
+        self.preview_shown.emit(request, result)

@@ -1,0 +1,125 @@
+"""Live plots of the current frame's warp surfaces (pyqtgraph).
+
+Two images, the horizontal (dx) and vertical (dy) backward displacement in pixels, each
+with a colour bar, and a cross-section of both along the row under the cursor. A 3D
+surface view is added when pyqtgraph's OpenGL module can be used (it needs PyOpenGL and a
+GL context); otherwise a note says why and the 2D views remain.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pyqtgraph as pg
+from PySide6.QtCore import Qt
+from PySide6.QtWidgets import QLabel, QTabWidget, QVBoxLayout, QWidget
+
+_CMAP = "CET-D1"  # diverging: zero displacement is the neutral colour
+
+
+def gl_available() -> tuple[bool, str]:
+    """Whether the 3D view can be built, and why not."""
+    try:
+        import OpenGL  # noqa: F401
+        import pyqtgraph.opengl  # noqa: F401
+    except Exception as exc:  # ImportError, or a GL library failing to load
+        return False, f"3D view unavailable: {exc}"
+    return True, ""
+
+
+class SurfacePlots(QWidget):
+    """dx / dy images with colour bars and a cross-section through the cursor row."""
+
+    def __init__(self, parent=None, allow_gl: bool = True) -> None:
+        super().__init__(parent)
+        self.field: np.ndarray | None = None
+        self.cursor = (0, 0)
+        layout = QVBoxLayout(self)
+        layout.setContentsMargins(0, 0, 0, 0)
+        self.tabs = QTabWidget()
+        layout.addWidget(self.tabs)
+
+        self.graphics = pg.GraphicsLayoutWidget()
+        self.tabs.addTab(self.graphics, "Surfaces")
+        self.images, self.bars, self.plots = [], [], []
+        for row, name in enumerate(("horizontal dx", "vertical dy")):
+            plot = self.graphics.addPlot(row=row, col=0, title=f"{name} (px)")
+            plot.invertY(True)
+            plot.setAspectLocked(True)
+            plot.hideAxis("bottom")
+            image = pg.ImageItem(axisOrder="row-major")
+            plot.addItem(image)
+            bar = pg.ColorBarItem(values=(-1, 1), colorMap=_CMAP, interactive=False, width=12)
+            bar.setImageItem(image, insert_in=plot)
+            line = pg.InfiniteLine(
+                angle=0, pen=pg.mkPen("#ffffff", width=1, style=Qt.PenStyle.DashLine)
+            )
+            plot.addItem(line)
+            self.images.append(image)
+            self.bars.append(bar)
+            self.plots.append((plot, line))
+        self.section = self.graphics.addPlot(row=2, col=0, title="cross-section at cursor row")
+        self.section.addLegend(offset=(5, 5))
+        self.section.setLabel("bottom", "x (px)")
+        self.curve_dx = self.section.plot(pen=pg.mkPen("#ef5350", width=1.5), name="dx")
+        self.curve_dy = self.section.plot(pen=pg.mkPen("#42a5f5", width=1.5), name="dy")
+        self.graphics.scene().sigMouseMoved.connect(self._on_mouse)
+
+        self.gl_view = None
+        ok, why = gl_available() if allow_gl else (False, "3D view disabled")
+        if ok:
+            self._build_gl()
+        else:
+            note = QLabel(why + "\n(the 2D surfaces tab shows the same data)")
+            note.setWordWrap(True)
+            self.tabs.addTab(note, "3D")
+
+    def _build_gl(self) -> None:
+        import pyqtgraph.opengl as gl
+
+        self.gl_view = gl.GLViewWidget()
+        self.gl_surface = gl.GLSurfacePlotItem(shader="heightColor", smooth=False)
+        self.gl_view.addItem(self.gl_surface)
+        self.tabs.addTab(self.gl_view, "3D")
+
+    # ---- data --------------------------------------------------------------------------
+    def set_field(self, field: np.ndarray | None, roi=None) -> None:
+        """Show a (2, H, W) float32 backward displacement (None clears the plots)."""
+        self.field = field
+        if field is None:
+            for image in self.images:
+                image.clear()
+            self.curve_dx.setData([], [])
+            self.curve_dy.setData([], [])
+            return
+        for image, bar, comp in zip(self.images, self.bars, field, strict=True):
+            v = float(np.max(np.abs(comp))) or 1e-3
+            image.setImage(comp, autoLevels=False, levels=(-v, v))
+            bar.setLevels((-v, v))
+        if self.gl_view is not None:
+            step = max(1, field.shape[2] // 120)  # keep the mesh light
+            z = field[0, ::step, ::step].T * 5
+            self.gl_surface.setData(z=z)
+        self._update_section()
+
+    def set_cursor(self, x: float, y: float) -> None:
+        """Move the cross-section to row ``y`` (frame pixels)."""
+        self.cursor = (int(x), int(y))
+        self._update_section()
+
+    def _on_mouse(self, pos) -> None:
+        for plot, _ in self.plots:
+            if plot.sceneBoundingRect().contains(pos):
+                p = plot.vb.mapSceneToView(pos)
+                self.set_cursor(p.x(), p.y())
+                return
+
+    def _update_section(self) -> None:
+        if self.field is None:
+            return
+        h = self.field.shape[1]
+        y = int(np.clip(self.cursor[1], 0, h - 1))
+        for _, line in self.plots:
+            line.setValue(y)
+        x = np.arange(self.field.shape[2])
+        self.curve_dx.setData(x, self.field[0, y])
+        self.curve_dy.setData(x, self.field[1, y])

@@ -1,0 +1,168 @@
+"""The timeline: thumbnails, playhead, in/out range and marks; click or drag to scrub.
+
+Marks (one colour each): no face, low landmark confidence, hand corrections, high jitter.
+The widget paints from the project model and a dict of thumbnails; it holds no frames.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from PySide6.QtCore import QRectF, QSize, Qt
+from PySide6.QtGui import QColor, QImage, QPainter, QPen, QPixmap
+from PySide6.QtWidgets import QSizePolicy, QWidget
+
+from app.project import Project
+
+MARK_COLOURS = {
+    "no_face": QColor("#ef5350"),
+    "low_confidence": QColor("#ffa726"),
+    "corrected": QColor("#26c6da"),
+    "jitter": QColor("#ab47bc"),
+}
+THUMB_H = 44
+MARK_H = 10
+RULER_H = 14
+
+
+class Timeline(QWidget):
+    """Scrub bar over the whole clip. ``marks()`` lists every marked frame, sorted."""
+
+    def __init__(self, project: Project, parent=None) -> None:
+        super().__init__(parent)
+        self.project = project
+        self.thumbnails: dict[int, QPixmap] = {}
+        self.jitter_frames = np.zeros(0, int)
+        self.setMinimumHeight(RULER_H + THUMB_H + MARK_H + 4)
+        self.setSizePolicy(QSizePolicy.Policy.Expanding, QSizePolicy.Policy.Fixed)
+        self.setMouseTracking(False)
+        self.setFocusPolicy(Qt.FocusPolicy.ClickFocus)
+        project.clip_changed.connect(self._on_clip)
+        for sig in (
+            project.frame_changed,
+            project.landmarks_changed,
+            project.edits_changed,
+            project.range_changed,
+        ):
+            sig.connect(self.update)
+
+    def sizeHint(self) -> QSize:  # noqa: N802 (Qt API)
+        return QSize(800, RULER_H + THUMB_H + MARK_H + 4)
+
+    def _on_clip(self) -> None:
+        self.thumbnails.clear()
+        self.jitter_frames = np.zeros(0, int)
+        self.update()
+
+    def add_thumbnail(self, t: int, thumb: np.ndarray) -> None:
+        """Add a small (h, w, 3) uint8 BGR thumbnail of frame ``t``."""
+        thumb = np.ascontiguousarray(thumb)
+        h, w = thumb.shape[:2]
+        image = QImage(thumb.data, w, h, 3 * w, QImage.Format.Format_BGR888).copy()
+        self.thumbnails[t] = QPixmap.fromImage(image)
+        self.update()
+
+    def set_jitter_frames(self, frames: np.ndarray) -> None:
+        self.jitter_frames = np.asarray(frames, int)
+        self.update()
+
+    # ---- marks -------------------------------------------------------------------------
+    def mark_sets(self) -> dict[str, np.ndarray]:
+        p = self.project
+        return {
+            "no_face": p.no_face_frames(),
+            "low_confidence": p.low_confidence_frames(),
+            "corrected": p.corrected_frames(),
+            "jitter": self.jitter_frames,
+        }
+
+    def marks(self) -> np.ndarray:
+        sets = [a for a in self.mark_sets().values() if len(a)]
+        return np.unique(np.concatenate(sets)) if sets else np.zeros(0, int)
+
+    # ---- geometry ----------------------------------------------------------------------
+    def _x(self, t: float) -> float:
+        n = max(self.project.frame_count, 1)
+        return (t + 0.5) * self.width() / n
+
+    def frame_at(self, x: float) -> int:
+        n = max(self.project.frame_count, 1)
+        return int(np.clip(np.floor(x / max(self.width(), 1) * n), 0, n - 1))
+
+    def mousePressEvent(self, event) -> None:  # noqa: N802
+        self.project.set_frame(self.frame_at(event.position().x()))
+
+    def mouseMoveEvent(self, event) -> None:  # noqa: N802
+        if event.buttons() & Qt.MouseButton.LeftButton:
+            self.project.set_frame(self.frame_at(event.position().x()))
+
+    # ---- painting ----------------------------------------------------------------------
+    def paintEvent(self, event) -> None:  # noqa: N802
+        p = self.project
+        painter = QPainter(self)
+        w, n = self.width(), p.frame_count
+        painter.fillRect(self.rect(), QColor("#2b2d30"))
+        if n == 0:
+            painter.setPen(QColor("#aaaaaa"))
+            painter.drawText(self.rect(), Qt.AlignmentFlag.AlignCenter, "drop a video here")
+            return
+        self._paint_ruler(painter, w, n)
+        self._paint_thumbnails(painter, w, n)
+        # In/out range: dim what is outside it.
+        x_in, x_out = self._x(p.in_point - 0.5), self._x(p.out_point + 0.5)
+        shade = QColor(0, 0, 0, 140)
+        painter.fillRect(QRectF(0, RULER_H, x_in, THUMB_H), shade)
+        painter.fillRect(QRectF(x_out, RULER_H, w - x_out, THUMB_H), shade)
+        painter.setPen(QPen(QColor("#ffeb3b"), 2))
+        painter.drawLine(int(x_in), RULER_H, int(x_in), RULER_H + THUMB_H)
+        painter.drawLine(int(x_out), RULER_H, int(x_out), RULER_H + THUMB_H)
+        # Analysis progress: a thin bar under the thumbnails where landmarks exist.
+        y_marks = RULER_H + THUMB_H + 2
+        done = p.analysed
+        painter.setPen(Qt.PenStyle.NoPen)
+        for a, b in _runs(done):
+            x0, x1 = self._x(a - 0.5), self._x(b - 0.5)
+            painter.fillRect(QRectF(x0, y_marks - 2, x1 - x0, 2), QColor("#66bb6a"))
+        cell = max(w / n, 2.0)
+        for name, frames in self.mark_sets().items():
+            painter.setBrush(MARK_COLOURS[name])
+            row = list(MARK_COLOURS).index(name)
+            for t in frames:
+                painter.drawRect(QRectF(self._x(t) - cell / 2, y_marks + row * 2, cell, 2.5))
+        # Playhead.
+        x = self._x(p.current_frame)
+        painter.setPen(QPen(QColor("#ffffff"), 2))
+        painter.drawLine(int(x), 0, int(x), self.height())
+
+    def _paint_ruler(self, painter: QPainter, w: int, n: int) -> None:
+        painter.setPen(QColor("#9e9e9e"))
+        fps = float(self.project.info.fps) if self.project.info else 25.0
+        # A tick every second, labelled every few seconds so labels never collide.
+        seconds = n / fps
+        step = max(1, int(np.ceil(seconds / max(w / 60, 1))))
+        for s in range(0, int(seconds) + 1, step):
+            x = self._x(s * fps - 0.5)
+            painter.drawLine(int(x), RULER_H - 4, int(x), RULER_H)
+            painter.drawText(int(x) + 2, RULER_H - 3, f"{s}s")
+
+    def _paint_thumbnails(self, painter: QPainter, w: int, n: int) -> None:
+        if not self.thumbnails:
+            return
+        keys = np.array(sorted(self.thumbnails))
+        any_thumb = self.thumbnails[int(keys[0])]
+        tw = THUMB_H * any_thumb.width() / max(any_thumb.height(), 1)
+        for i in range(int(np.ceil(w / tw))):
+            # The thumbnail nearest the slot's centre frame (they arrive as analysis runs).
+            t = self.frame_at((i + 0.5) * tw)
+            k = int(keys[np.argmin(np.abs(keys - t))])
+            painter.drawPixmap(
+                QRectF(i * tw, RULER_H, tw, THUMB_H),
+                self.thumbnails[k],
+                QRectF(self.thumbnails[k].rect()),
+            )
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """Half-open runs ``[a, b)`` of True in a 1-D bool array."""
+    padded = np.concatenate([[False], mask, [False]]).astype(int)
+    edges = np.flatnonzero(np.diff(padded))
+    return list(zip(edges[::2].tolist(), edges[1::2].tolist(), strict=True))

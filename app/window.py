@@ -1,0 +1,499 @@
+"""The main window: assembles the viewer, docks, timeline and status bar, and routes user
+actions to the session and the undo stack. Views and panels own their own logic."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+from PySide6.QtCore import QByteArray, Qt, QTimer
+from PySide6.QtWidgets import (
+    QDockWidget,
+    QFileDialog,
+    QLabel,
+    QMainWindow,
+    QMessageBox,
+    QProgressBar,
+    QScrollArea,
+    QVBoxLayout,
+    QWidget,
+)
+
+from app import actions, files, project_io, undo
+from app.curves import ClipCurves
+from app.panels.editing import EditingPanel
+from app.panels.modes import ModePanel
+from app.panels.solver import SolverPanel, ViewPanel
+from app.playback import Playback
+from app.session import Session
+from app.surfaces import SurfacePlots
+from app.timeline import Timeline
+from app.viewer import FrameViewer
+from tssw.errors import TsswError
+
+VIDEO_EXT = (".mp4", ".mov", ".avi", ".mpg", ".mpeg", ".mkv", ".wmv", ".m4v", ".webm")
+IMAGE_EXT = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
+
+
+class MainWindow(QMainWindow):
+    """TSSW Studio's window. ``quiet=True`` collects messages in ``self.messages`` instead
+    of showing modal boxes (for tests and scripted runs)."""
+
+    def __init__(self, quiet: bool = False, allow_gl: bool = True) -> None:
+        super().__init__()
+        self.quiet = quiet
+        self.messages: list[tuple[str, str]] = []
+        self.setWindowTitle("TSSW Studio")
+        self.setAcceptDrops(True)
+        self.session = Session(parent=self)
+        self.project = p = self.session.project
+        self.playback = Playback(p, self)
+
+        self.viewer = FrameViewer()
+        self.setCentralWidget(self.viewer)
+        self.mode_panel = ModePanel(p)
+        self.solver_panel = SolverPanel(p)
+        self.view_panel = ViewPanel()
+        self.edit_panel = EditingPanel(p)
+        self.surfaces = SurfacePlots(allow_gl=allow_gl)
+        self.timeline = Timeline(p)
+        self.curves = ClipCurves(p)
+        self._docks()
+        self.actions = actions.install(self)
+        self._status_bar()
+        self._wire()
+        self.autosave_timer = QTimer(self, interval=60_000)
+        self.autosave_timer.timeout.connect(lambda: files.autosave(self.project))
+        self.autosave_timer.start()
+        self._restore_layout()
+        self._refresh_recent()
+
+    # ---- layout ------------------------------------------------------------------------
+    def _dock(self, title: str, widget: QWidget, area, scroll: bool = False) -> QDockWidget:
+        dock = QDockWidget(title, self)
+        dock.setObjectName(f"dock_{title.lower().replace(' ', '_')}")
+        if scroll:
+            area_widget = QScrollArea()
+            area_widget.setWidgetResizable(True)
+            area_widget.setWidget(widget)
+            widget = area_widget
+        dock.setWidget(widget)
+        self.addDockWidget(area, dock)
+        return dock
+
+    def _docks(self) -> None:
+        right = Qt.DockWidgetArea.RightDockWidgetArea
+        controls = QWidget()
+        box = QVBoxLayout(controls)
+        for w in (self.mode_panel, self.solver_panel, self.view_panel, self.edit_panel):
+            box.addWidget(w)
+        box.addStretch(1)
+        self._dock("Controls", controls, right, scroll=True)
+        self._dock("Surfaces", self.surfaces, Qt.DockWidgetArea.LeftDockWidgetArea)
+        bottom = QWidget()
+        col = QVBoxLayout(bottom)
+        col.setContentsMargins(2, 2, 2, 2)
+        col.addWidget(self.timeline)
+        col.addWidget(self.curves, 1)
+        self._dock("Timeline", bottom, Qt.DockWidgetArea.BottomDockWidgetArea)
+
+    def _status_bar(self) -> None:
+        bar = self.statusBar()
+        self.frame_label = QLabel("no clip")
+        self.fps_label = QLabel("")
+        self.progress = QProgressBar()
+        self.progress.setMaximumWidth(220)
+        self.progress.setFormat("landmarks %p%")
+        self.progress.hide()
+        bar.addWidget(self.frame_label)
+        bar.addPermanentWidget(self.fps_label)
+        bar.addPermanentWidget(self.progress)
+
+    def _wire(self) -> None:
+        s, p, v = self.session, self.project, self.viewer
+        s.frame_shown.connect(self._show_frame)
+        s.preview_shown.connect(self._show_preview)
+        s.message.connect(self.notify)
+        s.status.connect(lambda text: self.statusBar().showMessage(text, 4000))
+        s.thumbnail_ready.connect(self.timeline.add_thumbnail)
+        s.analysis_progress.connect(self._analysis_progress)
+        s.analysis_done.connect(self.progress.hide)
+        s.warp_started.connect(self.curves.clear_warp)
+        s.warp_value.connect(self._warp_value)
+        s.warp_done.connect(self._warp_done)
+        p.frame_changed.connect(self._frame_label)
+        p.frame_changed.connect(lambda _: self._overlays())
+        p.edits_changed.connect(lambda _: self._overlays())
+        p.landmarks_changed.connect(lambda *_: self._overlays())
+        p.clip_changed.connect(self._on_clip)
+        self.view_panel.view_changed.connect(v.set_view)
+        self.view_panel.overlay_toggled.connect(v.set_overlay_visible)
+        self.view_panel.compare_toggled.connect(s.set_compare_mba)
+        self.edit_panel.copy_requested.connect(self._copy)
+        self.edit_panel.revert_requested.connect(self.revert_frame)
+        self.edit_panel.forehead_mode_toggled.connect(self._set_forehead_mode)
+        self.edit_panel.edit_mode_toggled.connect(
+            lambda on: v.set_editable(on, self.viewer.forehead_mode)
+        )
+        v.set_editable(True, False)
+        v.landmark_dragged.connect(self._landmark_dragged)
+        v.forehead_dragged.connect(self._forehead_dragged)
+        v.forehead_clicked.connect(self._forehead_clicked)
+        self.playback.fps_changed.connect(
+            lambda got, want: self.fps_label.setText(f"playing {got:.1f} / {want:.1f} fps")
+        )
+        self.playback.state_changed.connect(lambda on: on or self.fps_label.setText("paused"))
+
+    # ---- messages ----------------------------------------------------------------------
+    def notify(self, title: str, text: str) -> None:
+        self.messages.append((title, text))
+        if self.quiet:
+            self.statusBar().showMessage(f"{title}: {text}", 8000)
+        else:
+            QMessageBox.warning(self, title, text)
+
+    # ---- showing frames ----------------------------------------------------------------
+    def _show_frame(self, t: int, original, edited) -> None:
+        self.viewer.set_frames(original, edited)
+        self.playback.frame_shown()
+
+    def _show_preview(self, request, result) -> None:
+        original = self.session.original
+        if original is None or original.shape != result.edited.shape:
+            original = result.edited
+        left = result.mba if result.mba is not None else original
+        self.viewer.set_frames(left, result.edited)
+        self._overlays()
+        self.surfaces.set_field(result.field)
+        st = result.stats
+        if result.P is None:
+            text = f"frame {result.t}: no face, shown unchanged"
+        else:
+            warm = (f"continued from frame {result.t - 1 - result.warmup}" if result.reused_state
+                    else f"warm-up {result.warmup} frames (MBA at t-{result.warmup})")  # fmt: skip
+            text = (
+                f"{st.get('method', '')}: {warm}; CG {st.get('cg_iterations', 0)} it, "
+                f"residual {st.get('residual_rms', float('nan')):.2f} px, "
+                f"{result.compute_ms:.0f} ms"
+            )
+        self.solver_panel.status.setText(text)
+
+    def _overlays(self) -> None:
+        p, v = self.project, self.viewer
+        if p.info is None:
+            return
+        t = p.current_frame
+        lm = p.landmarks(t)
+        fh = p.forehead_points(t)
+        v.overlays["landmarks"].set_points(lm)
+        v.overlays["forehead"].set_points(fh)
+        v.overlays["region"].set_points(lm, fh)
+        r = self.session.result
+        fresh = r is not None and r.t == t and r.P is not None
+        v.overlays["targets"].set_points(r.Q if fresh else None, r.P if fresh else None)
+        grid = self._grid()
+        v.overlays["lattice"].set_grid(grid.shape, grid.spacing, r.field if fresh else None)
+
+    def _grid(self):
+        from tssw import LatticeGrid
+
+        info = self.project.info
+        key = (info.height, info.width)
+        if getattr(self, "_grid_key", None) != key:
+            self._grid_key, self._grid_obj = key, LatticeGrid(info.height, info.width, 6)
+        return self._grid_obj
+
+    def _frame_label(self, t: int) -> None:
+        info = self.project.info
+        if info is not None:
+            secs = t / float(info.fps)
+            self.frame_label.setText(
+                f"frame {t} / {info.frame_count - 1}  ·  {secs:6.2f} s  ·  "
+                f"{info.width}x{info.height} @ {float(info.fps):.3g} fps"
+            )
+
+    def _on_clip(self) -> None:
+        info = self.project.info
+        self.setWindowTitle(f"TSSW Studio — {os.path.basename(info.path)}")
+        self._frame_label(0)
+        self.surfaces.set_field(None)
+
+    def _analysis_progress(self, done: int, total: int) -> None:
+        self.progress.show()
+        self.progress.setRange(0, total)
+        self.progress.setValue(done)
+
+    def _warp_value(self, item) -> None:
+        _, t, cg, residual, jitter = item
+        self.curves.set_warp_values(t, cg, residual, jitter)
+        if t % 10 == 0:
+            self.curves.redraw_warp()
+
+    def _warp_done(self) -> None:
+        self.curves.redraw_warp()
+        self.timeline.set_jitter_frames(self.curves.high_jitter_frames())
+
+    # ---- landmark editing --------------------------------------------------------------
+    def _landmark_dragged(self, i: int, start, end) -> None:
+        undo.move_landmark(self.session.undo, self.project, self.project.current_frame,
+                           start, end)  # fmt: skip
+
+    def _forehead_dragged(self, i: int, start, end) -> None:
+        undo.place_forehead(self.session.undo, self.project, self.project.current_frame, end)
+
+    def _forehead_clicked(self, x: float, y: float) -> None:
+        p = self.project
+        t = p.current_frame
+        current = p.forehead_edits.get(t)
+        placed = [] if current is None else [q for q in current if np.isfinite(q).all()]
+        if len(placed) >= 7:
+            placed = []  # a click after a full set starts a new placement
+        placed.append((x, y))
+        pts = np.full((7, 2), np.nan)
+        pts[: len(placed)] = placed
+        undo.place_forehead(self.session.undo, p, t, pts)
+
+    def _set_forehead_mode(self, on: bool) -> None:
+        self.viewer.forehead_mode = on
+        self.viewer.set_editable(not on and self.edit_panel.edit.isChecked(), on)
+        self.viewer.set_overlay_visible("forehead", True)
+
+    def _copy(self, direction: int) -> None:
+        t = self.project.current_frame
+        if not undo.copy_landmarks(self.session.undo, self.project, t, t + direction):
+            self.statusBar().showMessage("that frame has no landmarks to copy", 3000)
+
+    def copy_prev(self) -> None:
+        self._copy(-1)
+
+    def copy_next(self) -> None:
+        self._copy(1)
+
+    def revert_frame(self) -> None:
+        undo.revert_frame(self.session.undo, self.project, self.project.current_frame)
+
+    def toggle_forehead(self) -> None:
+        self.edit_panel.forehead.toggle()
+
+    def undo(self) -> None:
+        self.session.undo.undo()
+
+    def redo(self) -> None:
+        self.session.undo.redo()
+
+    # ---- transport ---------------------------------------------------------------------
+    def _step(self, n: int) -> None:
+        self.playback.pause()
+        self.project.set_frame(self.project.current_frame + n)
+
+    def _second(self) -> int:
+        info = self.project.info
+        return max(1, round(float(info.fps))) if info else 25
+
+    def toggle_play(self) -> None:
+        self.playback.toggle()
+
+    def shuttle_back(self) -> None:
+        self.playback.shuttle(-1)
+
+    def shuttle_stop(self) -> None:
+        self.playback.shuttle(0)
+
+    def shuttle_forward(self) -> None:
+        self.playback.shuttle(1)
+
+    def prev_frame(self) -> None:
+        self._step(-1)
+
+    def next_frame(self) -> None:
+        self._step(1)
+
+    def back_second(self) -> None:
+        self._step(-self._second())
+
+    def forward_second(self) -> None:
+        self._step(self._second())
+
+    def first_frame(self) -> None:
+        self._step(-self.project.frame_count)
+
+    def last_frame(self) -> None:
+        self._step(self.project.frame_count)
+
+    def mark_in(self) -> None:
+        self.project.set_in_point(self.project.current_frame)
+
+    def mark_out(self) -> None:
+        self.project.set_out_point(self.project.current_frame)
+
+    def _jump_mark(self, direction: int) -> None:
+        marks = self.timeline.marks()
+        t = self.project.current_frame
+        cand = marks[marks > t] if direction > 0 else marks[marks < t][::-1]
+        if len(cand):
+            self._step(int(cand[0]) - t)
+
+    def prev_mark(self) -> None:
+        self._jump_mark(-1)
+
+    def next_mark(self) -> None:
+        self._jump_mark(1)
+
+    def fit_view(self) -> None:
+        self.viewer.fit()
+
+    def zoom_in(self) -> None:
+        self.viewer.zoom(1.25)
+
+    def zoom_out(self) -> None:
+        self.viewer.zoom(0.8)
+
+    # ---- files, drag and drop ------------------------------------------------------------
+    def open_path(self, path: str) -> bool:
+        if path.endswith(".json"):
+            return self.open_project(path)
+        ok = self.session.open(path)
+        if ok:
+            files.add_recent(path)
+            self._refresh_recent()
+        return ok
+
+    def handle_drop(self, path: str) -> bool:
+        """A dropped file: a video opens (or becomes the replacement source), a photo in
+        makeup mode becomes the template; anything else gets a message, nothing changes."""
+        ext = os.path.splitext(path)[1].lower()
+        mode = self.project.mode
+        if ext in IMAGE_EXT:
+            if mode == "makeup":
+                self.project.set_mode_param("template", path, "makeup")
+                return True
+            self.notify("Cannot use this photo",
+                        f"{os.path.basename(path)} is a photo: switch to makeup mode to use "
+                        "it as the template (the editor opens videos)")  # fmt: skip
+            return False
+        if ext == ".json":
+            return self.open_project(path)
+        if mode == "replacement" and self.project.info is not None:
+            try:
+                from app.engine import open_clip
+
+                open_clip(path)[0].close()
+            except TsswError as exc:
+                self.notify("Cannot use this clip as the source", str(exc))
+                return False
+            self.project.set_mode_param("source", path, "replacement")
+            return True
+        return self.open_path(path)
+
+    def dragEnterEvent(self, event) -> None:  # noqa: N802
+        if event.mimeData().hasUrls():
+            event.acceptProposedAction()
+
+    def dropEvent(self, event) -> None:  # noqa: N802
+        urls = [u.toLocalFile() for u in event.mimeData().urls() if u.isLocalFile()]
+        if urls:
+            event.acceptProposedAction()
+            self.handle_drop(urls[0])
+
+    def open_dialog(self) -> None:
+        exts = " ".join(f"*{e}" for e in VIDEO_EXT)
+        path, _ = QFileDialog.getOpenFileName(self, "Open video", "", f"Videos ({exts})")
+        if path:
+            self.open_path(path)
+
+    def open_project_dialog(self) -> None:
+        path, _ = QFileDialog.getOpenFileName(self, "Open project", "", "Projects (*.json)")
+        if path:
+            self.open_project(path)
+
+    def open_project(self, path: str) -> bool:
+        try:
+            data = project_io.read(path)
+        except TsswError as exc:
+            self.notify("Cannot open the project", str(exc))
+            return False
+        if not self.session.open(data["clip"]["path"], analyse=False):
+            return False
+        try:
+            project_io.apply(self.project, data)
+        except TsswError as exc:
+            self.notify("Cannot open the project", str(exc))
+            self.session.start_analysis()
+            return False
+        self.project.path = path
+        if not self.project.analysed.all():
+            self.session.start_analysis()
+        files.add_recent(path)
+        self._refresh_recent()
+        return True
+
+    def save_project(self) -> bool:
+        if self.project.path is None:
+            return self.save_project_as()
+        return self._save(self.project.path)
+
+    def save_project_as(self) -> bool:
+        path, _ = QFileDialog.getSaveFileName(self, "Save project", "", "Projects (*.json)")
+        return bool(path) and self._save(path)
+
+    def _save(self, path: str) -> bool:
+        try:
+            project_io.save(self.project, path)
+        except (TsswError, OSError) as exc:
+            self.notify("Cannot save the project", str(exc))
+            return False
+        self.project.path, self.project.dirty = path, False
+        files.add_recent(path)
+        self._refresh_recent()
+        return True
+
+    def export_dialog(self) -> None:
+        from app.export import export_dialog
+
+        export_dialog(self)
+
+    def export_landmarks_dialog(self) -> None:
+        from app.export import export_landmarks_dialog
+
+        export_landmarks_dialog(self)
+
+    def _refresh_recent(self) -> None:
+        self.recent_menu.clear()
+        for path in files.recent_files():
+            act = self.recent_menu.addAction(os.path.basename(path))
+            act.setToolTip(path)
+            act.triggered.connect(lambda _=False, p=path: self.open_path(p))
+
+    def offer_recovery(self) -> None:
+        path = files.pending_recovery()
+        if path is None or self.quiet:
+            return
+        answer = QMessageBox.question(
+            self, "Recover", "TSSW Studio did not exit cleanly. Recover the autosaved project?"
+        )
+        if answer == QMessageBox.StandardButton.Yes:
+            self.open_project(path)
+            self.project.path = None  # never overwrite the recovery file by Save
+        else:
+            files.clear_autosave()
+
+    # ---- lifetime ----------------------------------------------------------------------
+    def _restore_layout(self) -> None:
+        s = files.settings()
+        geometry, state = s.value("geometry"), s.value("window_state")
+        if isinstance(geometry, QByteArray):
+            self.restoreGeometry(geometry)
+        else:
+            self.resize(1500, 950)
+        if isinstance(state, QByteArray):
+            self.restoreState(state)
+
+    def closeEvent(self, event) -> None:  # noqa: N802
+        self.playback.pause()
+        s = files.settings()
+        s.setValue("geometry", self.saveGeometry())
+        s.setValue("window_state", self.saveState())
+        self.session.close()
+        if not self.quiet:
+            files.clear_autosave()
+        super().closeEvent(event)
