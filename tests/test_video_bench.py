@@ -1,7 +1,9 @@
 """The video benchmark runs end to end in its quick mode, and iteration streams."""
 
 import argparse
-import tracemalloc
+import os
+
+import pytest
 
 from tests.video_clips import SAMPLE
 from tssw.bench import video as bench
@@ -19,14 +21,25 @@ def test_bench_video_quick(capsys):
     assert "transcode mode" in capsys.readouterr().out
 
 
-def test_iteration_memory_is_flat_in_video_length():
+def _rss() -> int:
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/statm"), reason="needs Linux /proc")
+@pytest.mark.parametrize("keep", [False, True])
+def test_iteration_memory_is_flat_in_video_length(keep):
+    # Resident memory, not tracemalloc: frame pixels live in FFmpeg buffers it cannot see.
     frame_bytes = 360 * 288 * 3
+    kept = []
     with open_video(SAMPLE) as r:
-        tracemalloc.start()
-        count = 0
-        for _ in r:
-            count += 1
-        peak = tracemalloc.get_traced_memory()[1]
-        tracemalloc.stop()
-    assert count == 75
-    assert peak < 8 * frame_bytes  # 75 frames kept would be 75 * frame_bytes
+        base = _rss()
+        growth = 0
+        for f in r:
+            if keep:
+                kept.append(f)
+            growth = max(growth, _rss() - base)
+    if keep:  # the measurement can see frames being held...
+        assert growth > 40 * frame_bytes
+    else:  # ...and streaming holds only a few
+        assert growth < 12 * frame_bytes
