@@ -46,6 +46,17 @@ def test_face_that_leaves_and_comes_back(detector):
     assert results[20].detected  # found again by the detector, under its old id
 
 
+def test_single_face_returning_elsewhere_keeps_its_id(detector):
+    frames = list(sample_frames()[:30])
+    for i in range(10, 16):
+        frames[i] = np.zeros_like(frames[i])
+    for i in range(16, 30):
+        frames[i] = np.roll(frames[i], -90, axis=1)  # comes back 90 px to the left
+    results = list(FaceTracker(detector).track(frames))
+    assert [r.track_id for r in results[16:]] == [0] * 14
+    assert results[20].points[:, 0].mean() < results[5].points[:, 0].mean() - 60
+
+
 def test_two_faces_are_separate_tracks_and_selectable(detector):
     frames = [two_faces(f) for f in sample_frames()[:8]]
     big = list(FaceTracker(detector).track(frames))

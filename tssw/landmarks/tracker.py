@@ -10,7 +10,9 @@ exception, never a skipped frame.
 
 Several faces become separate tracks. Ids are given in order of size at the detection
 that found them, so track 0 is the largest face of the first frame with a face: the
-default. A face that is lost and found again near where it was lost gets its old id back.
+default. A face that is lost and found again near where it was lost gets its old id back;
+so does a face found anywhere when it is the only face and no face was being tracked
+(one person leaving the frame and coming back elsewhere).
 """
 
 from __future__ import annotations
@@ -169,6 +171,7 @@ class FaceTracker:
                 tr.points = best.points
                 tr.calibrate(best.points, best.bbox)
                 tr.confidence = conf.combine(conf.shape_plausibility(best.points), best.score)
+        alone = not live  # nobody is tracked: a single returning face is the lost one
         for face in unmatched:
             c = 0.5 * (np.asarray(face.bbox[:2]) + face.bbox[2:])
             size = face.bbox[2] - face.bbox[0]
@@ -176,6 +179,9 @@ class FaceTracker:
             if old is not None and np.linalg.norm(lost[old] - c) < 0.75 * size:
                 tid = old
                 del lost[old]
+            elif alone and len(faces) == 1 and lost:
+                tid = next(reversed(lost))  # the most recently lost track
+                del lost[tid]
             else:
                 tid = next_id[0]
                 next_id[0] += 1
@@ -217,6 +223,7 @@ class FaceTracker:
                 self._detect(gray, live, lost, next_id)
                 last_detection = index
             for tr in [t for t in live if t.confidence < self.min_confidence]:
+                lost.pop(tr.id, None)  # re-insert: dict order = order of loss
                 lost[tr.id] = _anchor(tr.points)[0]
                 live.remove(tr)
             yield self._result(index, live)
