@@ -19,6 +19,7 @@ from tssw.errors import TsswError
 from tssw.modes.base import Clip, GeometricMode, warp_rows
 
 WARMUP = 8
+BUDGET_MS = 50.0  # slider-to-preview target of the first (fast) stage
 
 
 def open_clip(path: str):
@@ -120,8 +121,8 @@ class PreviewResult:
     Q, P : (68 + F, 2) detected points and the mode's targets (None without a face).
     field : (2, H, W) float32 backward displacement (dx, dy) of the final step.
     stats : the warper's stats of the final step.
-    warmup : frames stepped before ``t`` in this request (0: MBA at ``t``, unless
-        ``reused_state``: then the state of frame ``t - 1 - warmup`` was continued).
+    warmup : TSSW frames behind this result (0: MBA at ``t``); with ``reused_state`` the
+        previous frame's state was continued, which had ``warmup`` frames behind it.
     compute_ms : time spent in the worker.
     """
 
@@ -148,7 +149,12 @@ class PreviewComputer:
         self._warper = None
         self._warp_key = None
         self._last_t = -10
+        self._last_full = False
+        self._last_warmup = 0
         self._clip: Clip | None = None
+        # Measured costs (ms) of one warm-up step and of the final step, for plan().
+        self._step_ms = np.nan
+        self._final_ms = np.nan
 
     def close(self) -> None:
         self.reader.close()
@@ -200,9 +206,33 @@ class PreviewComputer:
             return None
         return mode.composite(t, frame, warped, Q, P), fld, Q, P
 
-    def preview(self, request: FrameRequest) -> PreviewResult:
+    def _continues(self, spec: PreviewSpec, t: int) -> bool:
+        """True when frame ``t`` directly follows the fully warmed state we hold."""
+        return self._warp_key == spec.warp_key() and self._last_full and self._last_t + 1 == t
+
+    def plan(self, request: FrameRequest) -> list[int]:
+        """Warm-up lengths to compute for ``request``, in order.
+
+        First the longest warm-up that fits the latency budget (from the measured cost of
+        a warm-up step and of the final step), then the full ``spec.warmup`` when that
+        was shorter: a slider drag sees a fast preview at once and the exact one as soon
+        as the user pauses (the worker drops the second stage if a newer request came).
+        """
+        spec = request.preview
+        if self._continues(spec, request.t):
+            return [spec.warmup]
+        if np.isfinite(self._step_ms) and np.isfinite(self._final_ms):
+            fast = (BUDGET_MS - self._final_ms) / max(self._step_ms, 1e-3)
+            fast = int(np.clip(fast, 0, spec.warmup))
+        else:
+            fast = 0  # nothing measured yet: MBA alone is the cheapest first answer
+        return [fast, spec.warmup] if fast < spec.warmup else [spec.warmup]
+
+    def preview(self, request: FrameRequest, warmup: int | None = None) -> PreviewResult:
+        """Compute frame ``request.t`` with ``warmup`` TSSW steps before it (MBA first)."""
         t0 = time.perf_counter()
         spec, t = request.preview, request.t
+        warmup = spec.warmup if warmup is None else warmup
         frame = self.reader.frame(t)
         mode, clip = self._prepare(spec)
         has_face = clip.has_face()
@@ -212,25 +242,37 @@ class PreviewComputer:
         # The warm-up window stops at the last face-less frame: the pipeline restarts
         # from MBA when a face returns, so the preview must too.
         start = t
-        while start > 0 and t - start < spec.warmup and has_face[start - 1]:
+        while start > 0 and t - start < warmup and has_face[start - 1]:
             start -= 1
-        reused = False
-        warper = self._warper
-        if self._warp_key == spec.warp_key() and start <= self._last_t + 1 <= t:
-            # Playback or stepping forward: continue from the state we already have.
-            start, reused = self._last_t + 1, True
+        reused = self._continues(spec, t)
+        if reused:  # playback or stepping forward: one step from the state we hold
+            warper, start = self._warper, t
+            warmup = self._last_warmup
         else:
             warper = self._new_warper(spec, spec.method)
+            warmup = t - start
+        t1 = time.perf_counter()
         for s in range(start, t):
             self._step(mode, clip, warper, s, None, final=False)
+        t2 = time.perf_counter()
         edited, fld, Q, P = self._step(mode, clip, warper, t, frame, final=True)
+        t3 = time.perf_counter()
+        if t > start:
+            self._step_ms = _ema(self._step_ms, 1e3 * (t2 - t1) / (t - start))
+        self._final_ms = _ema(self._final_ms, 1e3 * (t3 - t2 + t1 - t0))
         stats = dict(warper.stats)
         self._warper, self._warp_key, self._last_t = warper, spec.warp_key(), t
+        self._last_full = reused or warmup >= spec.warmup or start == 0 or not has_face[start - 1]
+        self._last_warmup = warmup
         mba_img = None
         if spec.compare_mba:
             mba_warper = self._new_warper(spec, "mba")
             mba_img = self._step(mode, clip, mba_warper, t, frame, final=True)[0]
-        return PreviewResult(t, edited, mba_img, Q, P, fld, stats, t - start, _ms(t0), reused)
+        return PreviewResult(t, edited, mba_img, Q, P, fld, stats, warmup, _ms(t0), reused)
+
+
+def _ema(old: float, new: float, k: float = 0.3) -> float:
+    return new if not np.isfinite(old) else (1 - k) * old + k * new
 
 
 def _ms(t0: float) -> float:

@@ -58,7 +58,8 @@ class Session(QObject):
         self.original: np.ndarray | None = None
         self.result = None  # the PreviewResult on screen
         self._spec_cache: tuple[int, tuple, PreviewSpec] | None = None
-        self.last_latency_ms = {"frame": np.nan, "preview": np.nan}
+        self.last_latency_ms = {"frame": np.nan, "preview": np.nan, "preview_full": np.nan}
+        self._last_answered = None
         p = self.project
         p.frame_changed.connect(lambda _: self.request())
         p.params_changed.connect(self._on_params)
@@ -133,6 +134,7 @@ class Session(QObject):
     def _analysis_finished(self) -> None:
         self.analysis_worker = None
         self.analysis_done.emit()
+        self.request()  # the mode saw a partial clip so far (e.g. its neutral frame)
         self._warp_timer.start()
 
     # ---- warp analysis (per-frame curves) ------------------------------------------------
@@ -217,6 +219,11 @@ class Session(QObject):
         current = self.spec()
         if current is not None and request.preview is not None and request.preview != current:
             return  # stale parameters: a newer request is on its way
-        self.last_latency_ms["preview"] = 1e3 * (time.perf_counter() - request.issued)
+        latency = 1e3 * (time.perf_counter() - request.issued)
+        if request is not self._last_answered:
+            self._last_answered = request
+            self.last_latency_ms["preview"] = latency  # the first (fast) stage
+        if result.warmup >= self.warmup or result.reused_state:
+            self.last_latency_ms["preview_full"] = latency
         self.result = result
         self.preview_shown.emit(request, result)

@@ -169,8 +169,9 @@ class MainWindow(QMainWindow):
         if result.P is None:
             text = f"frame {result.t}: no face, shown unchanged"
         else:
-            warm = (f"continued from frame {result.t - 1 - result.warmup}" if result.reused_state
-                    else f"warm-up {result.warmup} frames (MBA at t-{result.warmup})")  # fmt: skip
+            warm = f"warm-up {result.warmup} frames (MBA at t-{result.warmup})"
+            if result.reused_state:
+                warm = f"continued from frame {result.t - 1} ({result.warmup} warm-up frames)"
             text = (
                 f"{st.get('method', '')}: {warm}; CG {st.get('cg_iterations', 0)} it, "
                 f"residual {st.get('residual_rms', float('nan')):.2f} px, "

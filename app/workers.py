@@ -47,7 +47,8 @@ class LatestSlot:
 
 
 def _preview_loop(slot: LatestSlot, computer):
-    """Worker body: fetch the frame, yield it, then the preview, unless a newer request came."""
+    """Worker body: fetch the frame and yield it, then the preview stages of
+    ``computer.plan`` (fast, then full warm-up), each skipped when a newer request came."""
     while True:
         request, serial = slot.take()
         if request is _SHUTDOWN:
@@ -58,14 +59,17 @@ def _preview_loop(slot: LatestSlot, computer):
             yield ("error", request, str(exc))
             continue
         yield ("frame", request, frame)
-        if request.preview is None or slot.newer_than(serial):
-            continue  # a newer request supersedes this preview: skip the work
-        try:
-            result = computer.preview(request)
-        except (TsswError, ValueError) as exc:
-            yield ("error", request, str(exc))
+        if request.preview is None:
             continue
-        yield ("preview", request, result)
+        for warmup in computer.plan(request):
+            if slot.newer_than(serial):
+                break  # a newer request supersedes this preview: skip the work
+            try:
+                result = computer.preview(request, warmup)
+            except (TsswError, ValueError) as exc:
+                yield ("error", request, str(exc))
+                break
+            yield ("preview", request, result)
 
 
 class PreviewService(QObject):

@@ -1,0 +1,109 @@
+"""Fixtures shared by the editor's tests (``tests/test_app_*.py`` import them).
+
+Every editor test runs offscreen with isolated settings and fails if it leaves a worker or
+a pool thread running (napari's rule: no dangling threads).
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import time
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
+
+SAMPLE = pathlib.Path(__file__).resolve().parents[1] / "resources/sample/grid_bbaf2n.mpg"
+
+
+@pytest.fixture
+def no_dangling_threads(qapp):
+    """Fail the test if a superqt worker or a QThreadPool thread is still busy after it."""
+    from PySide6.QtCore import QThreadPool
+    from superqt.utils._qthreading import WorkerBase
+
+    yield
+    pool = QThreadPool.globalInstance()
+    deadline = time.monotonic() + 2.0
+    while (WorkerBase._worker_set or pool.activeThreadCount()) and time.monotonic() < deadline:
+        qapp.processEvents()
+        time.sleep(0.01)
+    running = list(WorkerBase._worker_set)
+    active = pool.activeThreadCount()
+    assert not running and active == 0, f"dangling workers {running}, {active} active threads"
+
+
+@pytest.fixture
+def isolated_settings(tmp_path, qapp):
+    from PySide6.QtCore import QSettings, QStandardPaths
+
+    qapp.setOrganizationName("TSSW-test")
+    qapp.setApplicationName("TSSW Studio test")
+    QSettings.setDefaultFormat(QSettings.Format.IniFormat)
+    QSettings.setPath(QSettings.Format.IniFormat, QSettings.Scope.UserScope, str(tmp_path))
+    QStandardPaths.setTestModeEnabled(True)
+    yield tmp_path
+
+
+@pytest.fixture
+def window(qtbot, isolated_settings, no_dangling_threads):
+    """A shown main window (no clip yet); closed, with its workers stopped, afterwards."""
+    from app.window import MainWindow
+
+    win = MainWindow(quiet=True, allow_gl=False)
+    qtbot.addWidget(win)
+    win.resize(1400, 900)
+    win.show()
+    yield win
+    win.close()
+
+
+def drop_file(qtbot, win, path) -> None:
+    """Simulate dropping ``path`` on the window (a real QDropEvent through Qt)."""
+    from PySide6.QtCore import QMimeData, QPoint, Qt, QUrl
+    from PySide6.QtGui import QDragEnterEvent, QDropEvent
+    from PySide6.QtWidgets import QApplication
+
+    mime = QMimeData()
+    mime.setUrls([QUrl.fromLocalFile(str(path))])
+    pos = QPoint(win.width() // 2, win.height() // 2)
+    enter = QDragEnterEvent(pos.toPointF(), Qt.DropAction.CopyAction, mime, Qt.MouseButton.LeftButton,
+                            Qt.KeyboardModifier.NoModifier)  # fmt: skip
+    QApplication.sendEvent(win, enter)
+    assert enter.isAccepted()
+    drop = QDropEvent(pos.toPointF(), Qt.DropAction.CopyAction, mime,
+                      Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier)  # fmt: skip
+    QApplication.sendEvent(win, drop)
+
+
+def open_sample(qtbot, win, timeout=60_000) -> None:
+    """Drop the sample clip and wait until its landmarks are analysed and a preview shows."""
+    drop_file(qtbot, win, SAMPLE)
+    assert win.project.info is not None, win.messages
+    qtbot.waitUntil(lambda: bool(win.project.analysed.all()), timeout=timeout)
+    qtbot.waitUntil(lambda: win.session.analysis_worker is None, timeout=timeout)
+    wait_preview(qtbot, win)
+
+
+def wait_preview(qtbot, win, t=None, timeout=20_000):
+    """Wait for a preview of the current frame (or ``t``) with the current parameters."""
+
+    def ready():
+        r = win.session.result
+        spec = win.session.spec()
+        want = win.project.current_frame if t is None else t
+        return r is not None and r.t == want and spec is not None and _fresh(win, spec)
+
+    qtbot.waitUntil(ready, timeout=timeout)
+    return win.session.result
+
+
+def _fresh(win, spec) -> bool:
+    req = win.session._last_answered
+    return req is not None and req.preview == spec and req.t == win.project.current_frame
+
+
+def changed_pixels(a: np.ndarray, b: np.ndarray) -> int:
+    return int(np.count_nonzero(np.any(a != b, axis=2)))
