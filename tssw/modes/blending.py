@@ -101,7 +101,7 @@ def from_lab(lab: np.ndarray) -> np.ndarray:
     return np.clip(bgr * 255.0 + 0.5, 0, 255).astype(np.uint8)
 
 
-def decompose(lab: np.ndarray, radius: int, eps: float = 4.0):
+def decompose(lab: np.ndarray, radius: int, eps: float = 100.0):
     """Split float Lab (H, W, 3) into (structure L, detail L, colour ab (H, W, 2)).
 
     ``radius`` of the guided filter is in pixels (scale it with the face); ``eps`` is in

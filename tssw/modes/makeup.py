@@ -141,7 +141,7 @@ class MakeupMode:
         local = Q68 - (x0, y0)
         face = face[crop]
         width = np.ptp(Q68[pose.JAW, 0])
-        radius = max(int(round(width / 30)), 2)
+        radius = max(int(round(width / 15)), 2)
         skin = cv2.subtract(face, blending.feature_mask(face.shape, local))
         skin_f = blending.feather(skin, radius)
         lab = blending.to_lab(frame[crop])
