@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.engine import make_mode, open_clip
-from tssw.modes.base import Clip, warp_rows
+from app.engine import make_mode, open_clip, spec_clip
+from tssw.modes.base import warp_rows
 
 THUMB_HEIGHT = 44
 CHUNK = 5  # frames per "points" message: fewer signals, still a live timeline
@@ -72,7 +72,7 @@ def warp_analysis(spec, size: tuple[int, int], fps: float, level: int = 6):
     from tssw.modes.base import GeometricMode
     from tssw.warp import Warper
 
-    clip = Clip(points=spec.points, forehead=spec.forehead, size=size, fps=fps)
+    clip = spec_clip(spec, size, fps)
     mode = make_mode(spec.mode, dict(spec.mode_params))
     if not isinstance(mode, GeometricMode):
         return
@@ -89,7 +89,12 @@ def warp_analysis(spec, size: tuple[int, int], fps: float, level: int = 6):
         Q = clip.control_points(t)
         P = mode.targets(t, Q)
         rows = warp_rows(len(P))
-        fld = warper.field(Q[rows], P[rows])
+        try:
+            fld = warper.field(Q[rows], P[rows])
+        except ValueError:  # every target outside the frame
+            warper.reset()
+            prev = None
+            continue
         x0, y0, x1, y1 = warper.stats["roi"]
         jitter = np.nan
         if prev is not None:

@@ -40,48 +40,74 @@ def open_clip(path: str):
     )
 
 
-def make_mode(name: str, params: dict):
-    """Build the engine's mode object from the project's settings for ``name``."""
-    try:
-        if name == "expression":
-            from tssw.modes.expression import ExpressionMode, ExpressionParams
-
-            return ExpressionMode(ExpressionParams(c=float(params["c"])))
-        if name == "beauty":
-            from tssw.modes.beauty import BeautyMode, BeautyParams
-
-            return BeautyMode(
-                BeautyParams(strength=float(params["strength"]), sex=params["subset"])
-            )
-        if name == "makeup":
-            from tssw.modes.makeup import MakeupMode, MakeupParams
-
-            if not params.get("template") and not params.get("skin_only"):
-                raise ValueError("makeup needs a template photo: drop one on the window")
-            return MakeupMode(MakeupParams(**_known(MakeupParams, params)))
-        if name == "replacement":
-            from tssw.modes.replacement import ReplacementMode, ReplacementParams
-
-            if not params.get("source"):
-                raise ValueError("replacement needs a source clip: drop a video on the window")
-            return ReplacementMode(ReplacementParams(**_known(ReplacementParams, params)))
-    except ImportError as exc:
-        raise TsswError(f"the {name} mode is not available in this engine yet ({exc})") from exc
+def mode_kwargs(name: str, params: dict) -> dict:
+    """The engine's keyword parameters (``tssw.modes.make_mode``) for the project's
+    settings of mode ``name``; raises ValueError when the mode lacks an input file."""
+    if name == "expression":
+        return {"c": float(params["c"])}
+    if name == "beauty":
+        return {"strength": float(params["strength"]), "sex": params["subset"]}
+    if name == "makeup":
+        template = None if params.get("skin_only") else (params.get("template") or None)
+        if template is None and not params.get("skin_only"):
+            raise ValueError("makeup needs a template photo: drop one on the window "
+                             "(or tick skin-only smoothing)")  # fmt: skip
+        return {
+            "template": template,
+            "detail": float(params["detail"]),
+            "colour": float(params["colour"]),
+            "smooth": float(params["smooth"]),
+        }
+    if name == "replacement":
+        if not params.get("source"):
+            raise ValueError("replacement needs a source clip: drop a video on the window")
+        offset = None if params.get("auto_offset", True) else int(params["offset"])
+        return {"source": params["source"], "offset": offset}
     raise ValueError(f"unknown mode {name!r}")
 
 
-def _known(params_cls, values: dict) -> dict:
-    """The subset of ``values`` that ``params_cls`` (a dataclass) accepts."""
-    names = set(getattr(params_cls, "__dataclass_fields__", {}))
-    return {k: v for k, v in values.items() if k in names}
+def make_mode(name: str, params: dict, progress=None, cancel=None):
+    """Build the engine's mode; a replacement mode gets its source clip's landmarks
+    (tracked once and cached by ``tssw.pipeline.clip_landmarks``)."""
+    from tssw.modes import make_mode as engine_make_mode
+
+    try:
+        mode = engine_make_mode(name, **mode_kwargs(name, params))
+    except FileNotFoundError as exc:
+        raise TsswError(str(exc)) from exc
+    for src in getattr(mode, "source_paths", ()):
+        from tssw.pipeline import clip_landmarks
+
+        mode.attach_landmarks(src, clip_landmarks(src, progress=progress, cancel=cancel))
+    return mode
+
+
+def clip_forehead(points: np.ndarray, anchors: dict) -> np.ndarray | None:
+    """(T, 7, 2) forehead points: auto-placed on the first frame with a face, re-placed
+    where the user put complete sets (``anchors``: frame -> (7, 2)), propagated by the
+    head's pose in between. None when no frame has a face."""
+    from tssw.landmarks.forehead import place_forehead, propagate_forehead
+
+    has_face = np.isfinite(points).all(axis=(1, 2))
+    if not has_face.any():
+        return None
+    first = int(np.argmax(has_face))
+    keys = {first: place_forehead(points[first])}
+    for t, p in anchors.items():
+        if np.isfinite(p).all() and has_face[t]:
+            keys[int(t)] = p
+    try:
+        return propagate_forehead(points, keys)
+    except TsswError:
+        return None
 
 
 @dataclass(frozen=True)
 class PreviewSpec:
     """Everything a preview depends on, snapshotted on the GUI thread.
 
-    ``points`` (T, 68, 2) and ``forehead`` (T, 7, 2) or None are read-only copies shared by
-    every request of the same ``version``.
+    ``points`` (T, 68, 2) is a read-only copy and ``forehead_anchors`` (frame -> (7, 2)) the
+    hand-placed forehead sets, shared by every request of the same ``version``.
     """
 
     mode: str
@@ -90,7 +116,7 @@ class PreviewSpec:
     beta: float
     method: str
     points: np.ndarray = field(compare=False, repr=False)
-    forehead: np.ndarray | None = field(compare=False, repr=False)
+    forehead_anchors: dict = field(compare=False, repr=False)
     version: int = 0
     warmup: int = WARMUP
     compare_mba: bool = False
@@ -168,12 +194,7 @@ class PreviewComputer:
             if self._mode is not None and hasattr(self._mode, "close"):
                 self._mode.close()
             self._mode, self._mode_key = None, None
-            self._clip = Clip(
-                points=spec.points,
-                forehead=spec.forehead,
-                size=(self.info.height, self.info.width),
-                fps=float(self.info.fps),
-            )
+            self._clip = spec_clip(spec, (self.info.height, self.info.width), self.info.fps)
             mode = make_mode(spec.mode, dict(spec.mode_params))
             mode.prepare(self._clip)
             self._mode, self._mode_key = mode, spec.mode_key()
@@ -190,18 +211,23 @@ class PreviewComputer:
         Q = clip.control_points(t)
         P = mode.targets(t, Q)
         rows = warp_rows(len(P))
-        geometric = isinstance(mode, GeometricMode)
-        if not final and geometric:
+        warps = getattr(mode, "warps", True)
+        if not final and isinstance(mode, GeometricMode):
             # Warm-up of a geometric mode needs only the lattice, not the pixels.
             warper.field(Q[rows], P[rows])
+            return None
+        if not final and not warps:
             return None
         if frame is None:
             frame = self.reader.frame(t)
         image, S = mode.source_image(t, frame)
-        if image.shape[:2] == frame.shape[:2] and image is frame:
-            warped, fld = warper.warp(image, S[rows], P[rows])
-        else:
-            warped, fld = warper.warp_image(image, S[rows], P[rows])
+        warped, fld = image, None
+        if warps:
+            try:
+                warped, fld = warper.warp(image, S[rows], P[rows])
+            except ValueError:  # every target outside the frame: the pipeline leaves it be
+                warper.reset()
+                return (frame, None, Q, P) if final else None
         if not final:
             return None
         return mode.composite(t, frame, warped, Q, P), fld, Q, P
@@ -279,14 +305,18 @@ def _ms(t0: float) -> float:
     return 1e3 * (time.perf_counter() - t0)
 
 
-def snapshot_points(project) -> tuple[np.ndarray, np.ndarray | None]:
-    """Read-only copies of the project's landmarks (T, 68, 2) and forehead (T, 7, 2)."""
+def spec_clip(spec: PreviewSpec, size: tuple[int, int], fps) -> Clip:
+    """The engine's Clip for a spec: landmarks with edits, forehead points propagated."""
+    return Clip(
+        points=spec.points,
+        forehead=clip_forehead(spec.points, spec.forehead_anchors),
+        size=size,
+        fps=float(fps),
+    )
+
+
+def snapshot_points(project) -> tuple[np.ndarray, dict]:
+    """A read-only copy of the landmarks with edits (T, 68, 2) and the forehead anchors."""
     pts = project.all_landmarks()
     pts.setflags(write=False)
-    forehead = None
-    if project.forehead_edits or np.isfinite(project.forehead).any():
-        forehead = np.array(project.forehead)
-        for t, p in project.forehead_edits.items():
-            forehead[t] = p
-        forehead.setflags(write=False)
-    return pts, forehead
+    return pts, {t: np.array(p) for t, p in project.forehead_edits.items()}

@@ -25,8 +25,8 @@ METHODS = ("tssw", "mba", "mls-rigid", "mls-similarity", "tps")
 MODE_DEFAULTS: dict[str, dict] = {
     "expression": {"c": 1.3},
     "beauty": {"strength": 0.7, "subset": "F"},
-    "makeup": {"template": "", "detail_weight": 0.5, "colour_weight": 0.7, "skin_only": False},
-    "replacement": {"source": "", "offset": 0},
+    "makeup": {"template": "", "detail": 0.8, "colour": 0.6, "smooth": 0.7, "skin_only": False},
+    "replacement": {"source": "", "offset": 0, "auto_offset": True},
 }
 
 

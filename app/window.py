@@ -185,12 +185,16 @@ class MainWindow(QMainWindow):
             return
         t = p.current_frame
         lm = p.landmarks(t)
-        fh = p.forehead_points(t)
+        r = self.session.result
+        fresh = r is not None and r.t == t and r.P is not None
+        # Forehead points: the hand placement on this frame, else the propagated ones the
+        # preview used (rows 68.. of its control points).
+        fh = p.forehead_edits.get(t)
+        if fh is None and fresh and len(r.Q) > 68:
+            fh = r.Q[68:]
         v.overlays["landmarks"].set_points(lm)
         v.overlays["forehead"].set_points(fh)
         v.overlays["region"].set_points(lm, fh)
-        r = self.session.result
-        fresh = r is not None and r.t == t and r.P is not None
         v.overlays["targets"].set_points(r.Q if fresh else None, r.P if fresh else None)
         grid = self._grid()
         v.overlays["lattice"].set_grid(grid.shape, grid.spacing, r.field if fresh else None)

@@ -66,7 +66,7 @@ def _preview_loop(slot: LatestSlot, computer):
                 break  # a newer request supersedes this preview: skip the work
             try:
                 result = computer.preview(request, warmup)
-            except (TsswError, ValueError) as exc:
+            except (TsswError, ValueError, OSError) as exc:
                 yield ("error", request, str(exc))
                 break
             yield ("preview", request, result)

@@ -87,14 +87,19 @@ def open_sample(qtbot, win, timeout=60_000) -> None:
     wait_preview(qtbot, win)
 
 
-def wait_preview(qtbot, win, t=None, timeout=20_000):
-    """Wait for a preview of the current frame (or ``t``) with the current parameters."""
+def wait_preview(qtbot, win, t=None, timeout=20_000, full=True):
+    """Wait for a preview of the current frame (or ``t``) with the current parameters;
+    with ``full`` wait for the final stage (the whole warm-up, not the fast first one)."""
 
     def ready():
         r = win.session.result
         spec = win.session.spec()
         want = win.project.current_frame if t is None else t
-        return r is not None and r.t == want and spec is not None and _fresh(win, spec)
+        if r is None or r.t != want or spec is None or not _fresh(win, spec):
+            return False
+        if not full or r.P is None or r.reused_state:
+            return True
+        return r.warmup >= min(win.session.warmup, want)
 
     qtbot.waitUntil(ready, timeout=timeout)
     return win.session.result

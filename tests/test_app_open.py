@@ -5,8 +5,14 @@ from __future__ import annotations
 import numpy as np
 from PySide6.QtCore import QPoint, Qt
 
-from tests.app_fixtures import drop_file, open_sample, wait_preview  # noqa: F401
-from tests.app_fixtures import isolated_settings, no_dangling_threads, window  # noqa: F401
+from tests.app_fixtures import (  # noqa: F401  # noqa: F401
+    drop_file,
+    isolated_settings,
+    no_dangling_threads,
+    open_sample,
+    wait_preview,
+    window,
+)
 
 pytest_plugins = ()
 

@@ -111,8 +111,9 @@ class ModePanel(QWidget):
         choose.clicked.connect(self._choose_template)
         form.addRow("template", self.template_label)
         form.addRow("", choose)
-        self._slider(form, "makeup", "detail_weight", "skin detail", 0.0, 1.0)
-        self._slider(form, "makeup", "colour_weight", "colour", 0.0, 1.0)
+        self._slider(form, "makeup", "detail", "skin detail", 0.0, 1.0)
+        self._slider(form, "makeup", "colour", "colour", 0.0, 1.0)
+        self._slider(form, "makeup", "smooth", "smoothing (skin-only)", 0.0, 1.0)
         skin = QCheckBox("skin-only smoothing (no template)")
         skin.setChecked(bool(self._param("makeup", "skin_only")))
         skin.toggled.connect(lambda v: self.project.set_mode_param("skin_only", v, "makeup"))
@@ -135,6 +136,15 @@ class ModePanel(QWidget):
         offset.valueChanged.connect(
             lambda v: self.project.set_mode_param("offset", int(v), "replacement")
         )
+        auto = QCheckBox("retime automatically (DTW on mouth and eyes)")
+        auto.setObjectName("replacement_auto")
+        auto.setChecked(bool(self._param("replacement", "auto_offset")))
+        auto.toggled.connect(
+            lambda v: self.project.set_mode_param("auto_offset", bool(v), "replacement")
+        )
+        auto.toggled.connect(lambda v: offset.setEnabled(not v))
+        offset.setEnabled(not auto.isChecked())
+        form.addRow(auto)
         form.addRow("time offset (frames)", offset)
         return page
 

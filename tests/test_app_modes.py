@@ -1,0 +1,84 @@
+"""Editor: every mode previews through the worker; alpha changes the preview."""
+
+from __future__ import annotations
+
+import shutil
+
+import cv2
+import numpy as np
+import pytest
+
+from tests.app_fixtures import (  # noqa: F401
+    SAMPLE,
+    changed_pixels,
+    drop_file,
+    isolated_settings,
+    no_dangling_threads,
+    open_sample,
+    wait_preview,
+    window,
+)
+
+
+@pytest.fixture(autouse=True)
+def _landmark_cache(tmp_path, monkeypatch):
+    # The replacement source is tracked through the engine's cache: keep it per test.
+    monkeypatch.setenv("TSSW_CACHE", str(tmp_path / "cache"))
+
+
+def test_alpha_changes_the_preview_through_the_worker(qtbot, window):
+    win = window
+    open_sample(qtbot, win)
+    win.project.set_frame(50)
+    before = wait_preview(qtbot, win)
+    assert before.P is not None and before.warmup >= 0
+    original = win.session.original
+    assert changed_pixels(before.edited, original) > 50, "c = 1.3 moves the mouth"
+    # Move the alpha slider as a user would (its spin box shows the value).
+    win.solver_panel.alpha.setValue(6.0)
+    assert win.project.alpha == 6.0
+    after = wait_preview(qtbot, win)
+    assert after.t == 50 and not np.array_equal(after.edited, before.edited)
+    # The final result has the full warm-up (8 frames before t), shown in the panel.
+    qtbot.waitUntil(lambda: win.session.result.warmup == 8, timeout=10_000)
+    assert "warm-up 8 frames" in win.solver_panel.status.text()
+    # The method switch gives per-frame MBA: a different field again.
+    win.solver_panel.method.setCurrentText("mba")
+    mba = wait_preview(qtbot, win)
+    assert mba.stats["method"] == "mba"
+    assert not np.allclose(mba.field, after.field)
+
+
+def test_every_mode_previews(qtbot, window, tmp_path):
+    win = window
+    open_sample(qtbot, win)
+    win.project.set_frame(30)
+    results = {}
+    for mode in ("expression", "beauty"):
+        win.mode_panel.buttons.button(("expression", "beauty").index(mode)).click()
+        assert win.project.mode == mode
+        results[mode] = wait_preview(qtbot, win, timeout=30_000).edited
+    # Makeup: a photo dropped in makeup mode becomes the template (a real face photo,
+    # taken from another frame of the clip so the test needs no outside data).
+    win.mode_panel.buttons.button(2).click()
+    photo = tmp_path / "template.png"
+    from tssw.video import open_video
+
+    with open_video(str(SAMPLE)) as reader:
+        cv2.imwrite(str(photo), reader.frame(60))
+    drop_file(qtbot, win, photo)
+    assert win.project.mode_params["makeup"]["template"] == str(photo)
+    results["makeup"] = wait_preview(qtbot, win, timeout=30_000).edited
+    # Replacement: a video dropped in replacement mode becomes the source clip.
+    win.mode_panel.buttons.button(3).click()
+    source = tmp_path / "source.mpg"
+    shutil.copy(SAMPLE, source)
+    drop_file(qtbot, win, source)
+    assert win.project.mode_params["replacement"]["source"] == str(source)
+    assert win.project.info.path == str(SAMPLE), "the open clip did not change"
+    results["replacement"] = wait_preview(qtbot, win, timeout=60_000).edited
+    assert not win.messages, win.messages
+    original = win.session.original
+    for mode, image in results.items():
+        assert changed_pixels(image, original) > 30, f"{mode} changed nothing"
+    assert changed_pixels(results["expression"], results["beauty"]) > 30
