@@ -102,3 +102,31 @@ def test_missing_frames_and_bad_anchors():
     with pytest.raises(ValueError):
         propagate_forehead(pts, {})
     assert np.isnan(auto_forehead(np.full((3, 68, 2), np.nan))).all()
+
+
+def test_sequence_editing_and_anchor_round_trip(tmp_path):
+    from fractions import Fraction
+
+    from tssw.landmarks.io import load_json, save_json
+    from tssw.landmarks.sequence import LandmarkSequence, VideoIdentity
+
+    pts, _ = moving_face(20)
+    seq = LandmarkSequence(VideoIdentity("clip.mp4", 640, 480, 20, Fraction(25)), pts.copy())
+    seq.refresh_forehead()
+    assert seq.forehead_anchors == [0] and np.isfinite(seq.forehead).all()
+    auto = seq.forehead.copy()
+    seq.set_forehead(8, seq.forehead[8] + [0.0, -12.0])
+    assert seq.forehead_anchors == [0, 8]
+    np.testing.assert_allclose(seq.forehead[:8], auto[:8], atol=0.05)  # smoothing runs end at 8
+    assert np.all(seq.forehead[9:, :, 1] < auto[9:, :, 1] - 8)
+    fixed = pts[5] + 1.0
+    seq.set_points(5, fixed)
+    assert seq.corrected[5] and not seq.corrected[4]
+    np.testing.assert_allclose(seq.points[5], fixed)
+    path = str(tmp_path / "lm.json")
+    save_json(seq, path)
+    back = load_json(path)
+    assert back.forehead_anchors == [0, 8] and back.corrected[5]
+    np.testing.assert_allclose(back.forehead, seq.forehead, atol=1e-3)
+    with pytest.raises(LandmarkError):
+        LandmarkSequence(seq.video, pts, forehead_anchors=[25])

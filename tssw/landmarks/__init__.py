@@ -6,7 +6,10 @@ layout is iBUG 68 (see :mod:`tssw.landmarks.layout` for the paper's 66 and the m
 
 from tssw.landmarks.detector import DlibDetector, Face
 from tssw.landmarks.filters import OneEuroFilter
-from tssw.landmarks.layout import STABLE, TO66, interocular, to66, to68
+from tssw.landmarks.forehead import auto_forehead, place_forehead, propagate_forehead
+from tssw.landmarks.io import load_csv, load_json, read_pts, save_csv, save_json, write_pts
+from tssw.landmarks.layout import STABLE, TO66, face_hull, interocular, to66, to68
+from tssw.landmarks.sequence import LandmarkSequence, VideoIdentity
 from tssw.landmarks.tracker import FaceTracker, TrackResult
 
 __all__ = [
@@ -15,9 +18,21 @@ __all__ = [
     "DlibDetector",
     "Face",
     "FaceTracker",
+    "LandmarkSequence",
     "OneEuroFilter",
     "TrackResult",
+    "VideoIdentity",
+    "auto_forehead",
+    "face_hull",
     "interocular",
+    "load_csv",
+    "load_json",
+    "place_forehead",
+    "propagate_forehead",
+    "read_pts",
+    "save_csv",
+    "save_json",
     "to66",
     "to68",
+    "write_pts",
 ]

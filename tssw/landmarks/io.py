@@ -4,7 +4,7 @@ JSON (``"format": "tssw-landmarks", "version": 1``)::
 
     {"format": "tssw-landmarks", "version": 1, "layout": "ibug68",
      "video": {"name", "width", "height", "frame_count", "fps": "30000/1001", "content_hash"},
-     "meta": {...},
+     "meta": {...}, "forehead_anchors": [frames whose forehead points were placed],
      "frames": [{"points": [[x, y] x 68] or null, "confidence": c, "track": id,
                  "forehead": [[x, y] x 7] or null, "corrected": false}, ...]}
 
@@ -80,6 +80,7 @@ def save_json(seq: LandmarkSequence, path: str) -> None:
         "layout": "ibug68",
         "video": seq.video.to_dict(),
         "meta": seq.meta,
+        "forehead_anchors": [int(k) for k in seq.forehead_anchors],
         "frames": frames,
     }
     _atomic_write(path, lambda fh: json.dump(doc, fh, separators=(",", ":")))
@@ -130,6 +131,7 @@ def load_json(path: str, video_info=None, video_path: str | None = None) -> Land
             else np.zeros((0, 7, 2)),
             corrected=[bool(f.get("corrected", False)) for f in frames],
             meta=dict(doc.get("meta") or {}),
+            forehead_anchors=[int(k) for k in doc.get("forehead_anchors", [])],
         )
     except (KeyError, TypeError, ValueError) as exc:
         raise LandmarkError(f"{path} is a malformed landmarks file ({exc!r})") from None

@@ -5,7 +5,6 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from tssw.landmarks.detector import DlibDetector
-from tssw.landmarks.forehead import auto_forehead
 from tssw.landmarks.sequence import LandmarkSequence, VideoIdentity
 from tssw.landmarks.tracker import FaceTracker
 
@@ -60,5 +59,5 @@ def track_video(
         seq = LandmarkSequence.from_results(video, results, meta)
     seq.meta["detections"] = tracker.stats["detections"]
     seq.meta["frames_without_face"] = tracker.stats["lost_frames"]
-    seq.forehead = auto_forehead(seq.points)
+    seq.refresh_forehead()
     return seq

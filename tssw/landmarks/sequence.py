@@ -108,6 +108,10 @@ class LandmarkSequence:
         Frames whose points were fixed by hand (they are kept when re-tracking).
     meta : dict
         Free-form provenance (tracker settings, tool version); saved as is.
+    forehead_anchors : list of int
+        Frames whose forehead points were placed (automatically or by hand); the other
+        frames' forehead points follow the latest anchor before them
+        (:func:`tssw.landmarks.forehead.propagate_forehead`).
     """
 
     video: VideoIdentity
@@ -117,6 +121,7 @@ class LandmarkSequence:
     forehead: np.ndarray = None
     corrected: np.ndarray = None
     meta: dict = field(default_factory=dict)
+    forehead_anchors: list = field(default_factory=list)
 
     def __post_init__(self):
         self.points = np.asarray(self.points, dtype=np.float64)
@@ -144,6 +149,53 @@ class LandmarkSequence:
         ):
             if arr.shape != shape:
                 raise LandmarkError(f"{name} must have shape {shape}, got {arr.shape}")
+        self.forehead_anchors = sorted({int(k) for k in self.forehead_anchors})
+        if any(not 0 <= k < t for k in self.forehead_anchors):
+            raise LandmarkError(f"forehead anchors {self.forehead_anchors} outside 0..{t - 1}")
+
+    # -- editing -------------------------------------------------------------------------
+    def refresh_forehead(self, method: str = "similarity", smooth: float = 1.5) -> None:
+        """Recompute every frame's forehead points from the anchors; with no anchor yet,
+        place them automatically on the first frame with a face and make that the anchor."""
+        from tssw.landmarks.forehead import place_forehead, propagate_forehead
+
+        anchors = sorted(k for k in set(self.forehead_anchors) if self.found[k])
+        if not anchors:
+            first = np.flatnonzero(self.found)
+            if len(first) == 0:
+                self.forehead[:] = np.nan
+                self.forehead_anchors = []
+                return
+            k = int(first[0])
+            self.forehead[k] = place_forehead(self.points[k])
+            anchors = [k]
+        self.forehead_anchors = anchors
+        fh = {k: self.forehead[k] for k in anchors}
+        self.forehead = propagate_forehead(self.points, fh, method=method, smooth=smooth)
+
+    def set_forehead(self, frame: int, points7: np.ndarray, **kw) -> None:
+        """Place frame ``frame``'s forehead points by hand; later frames follow them."""
+        pts = np.asarray(points7, dtype=np.float64)
+        if pts.shape != (7, 2) or not np.isfinite(pts).all():
+            raise ValueError(f"forehead points must be a finite (7, 2) array, got {pts.shape}")
+        if not self.found[frame]:
+            raise LandmarkError(f"frame {frame} has no face landmarks to attach forehead points to")
+        self.forehead[frame] = pts
+        self.forehead_anchors = sorted(set(self.forehead_anchors) | {int(frame)})
+        self.refresh_forehead(**kw)
+
+    def set_points(self, frame: int, points68: np.ndarray) -> None:
+        """Replace frame ``frame``'s 68 points by hand-corrected ones (marked ``corrected``)."""
+        pts = np.asarray(points68, dtype=np.float64)
+        if pts.shape != (68, 2):
+            raise ValueError(f"points must be (68, 2), got {pts.shape}")
+        self.points[frame] = pts
+        self.corrected[frame] = True
+        self.confidence[frame] = 1.0 if np.isfinite(pts).all() else 0.0
+        if self.track_id[frame] < 0 and np.isfinite(pts).all():
+            self.track_id[frame] = int(self.meta.get("track", 0))
+        if self.forehead_anchors:
+            self.refresh_forehead()
 
     def __len__(self) -> int:
         return self.points.shape[0]
