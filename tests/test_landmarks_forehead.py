@@ -117,7 +117,7 @@ def test_sequence_editing_and_anchor_round_trip(tmp_path):
     auto = seq.forehead.copy()
     seq.set_forehead(8, seq.forehead[8] + [0.0, -12.0])
     assert seq.forehead_anchors == [0, 8]
-    np.testing.assert_allclose(seq.forehead[:8], auto[:8], atol=0.05)  # smoothing runs end at 8
+    np.testing.assert_allclose(seq.forehead[:8], auto[:8])
     assert np.all(seq.forehead[9:, :, 1] < auto[9:, :, 1] - 8)
     fixed = pts[5] + 1.0
     seq.set_points(5, fixed)

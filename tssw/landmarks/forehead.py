@@ -147,6 +147,14 @@ def propagate_forehead(
     owner = np.asarray(keys)[np.maximum(owner, 0)]
     ok = np.isfinite(pts[:, list(STABLE) + list(BROW_INNER)]).all(axis=(1, 2))
     out = np.full((t_len, N_FOREHEAD, 2), np.nan)
+    if method == "similarity":
+        # Pose of each frame as the similarity from the mean shape (centred at 0, so the
+        # translation is the face centre), smoothed once over the whole clip within runs
+        # of frames with a face: adding an anchor later never changes earlier frames.
+        mats = np.zeros((t_len, 2, 3))
+        for t in np.flatnonzero(ok):
+            mats[t] = fit_similarity(_MEAN[list(STABLE)], pts[t][list(STABLE)])
+        mats = _smooth_transforms(mats, ok, smooth)
     for k in keys:
         frames = np.flatnonzero((owner == k) & ok)
         f_k = np.asarray(anchors[k], dtype=np.float64).reshape(N_FOREHEAD, 2)
@@ -154,16 +162,6 @@ def propagate_forehead(
             shift = _brow_mid(pts[frames]) - _brow_mid(pts[k])
             out[frames] = f_k[None] + shift[:, None, :]
             continue
-        mats = np.zeros((t_len, 2, 3))
-        seg = np.zeros(t_len, dtype=bool)
-        seg[frames] = True
-        seg[k] = True  # the anchor frame's own pose is smoothed too (its noise is shared)
-        for t in np.flatnonzero(seg):
-            # Pose of each frame as the similarity from the mean shape (centred at 0, so
-            # the translation is the face centre): smoothing these removes landmark noise
-            # from every frame, the anchor's included.
-            mats[t] = fit_similarity(_MEAN[list(STABLE)], pts[t][list(STABLE)])
-        mats = _smooth_transforms(mats, seg, smooth)
         back = invert(mats[k])
         for t in frames:
             out[t] = apply_similarity(compose(mats[t], back), f_k)
