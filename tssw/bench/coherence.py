@@ -9,7 +9,8 @@ warped by per-frame MBA. Frames are real images (the photo moved by the same mot
 motion compensation measures the face's motion from the pixels as it does on a clip.
 
 - jitter: RMS over frames and face pixels of (field_t - field_{t-1}) - (ideal_t - ideal_{t-1})
-- fidelity: RMS of f_t(P_t) - z_t over the points, also as a fraction of the mean |z_t|
+- fidelity: RMS of f_t(P_t) - z_t over the points; "undone" is ||f(P) - z|| / ||z|| over all
+  points and frames (0 = edit fully achieved, 1 = nothing of it)
 - leakage: largest |displacement| outside the face box grown by two lattice cells, from the
   full lattice surface for lattice methods (not the ROI-cropped field)
 """
@@ -123,9 +124,15 @@ def run_method(name, imgs, q, p, face_masks, boxes, alpha, beta):
         outside = np.ones((H, W), bool)
         outside[y0:y1, x0:x1] = False
         leak = max(leak, float(np.abs(full[:, outside]).max()))
-    fid_rms = float(np.sqrt(np.mean(np.concatenate(fid))))
-    return np.array(fields), {"fidelity_px": fid_rms, "edit_px": float(np.mean(np.concatenate(mag))),
-                              "leakage_px": leak}  # fmt: skip
+    fid_all = np.concatenate(fid)
+    mag_all = np.concatenate(mag)
+    return np.array(fields), {
+        "fidelity_px": float(np.sqrt(np.mean(fid_all))),
+        "edit_px": float(np.mean(mag_all)),
+        # the part of the edit left undone: ||f(P) - z|| / ||z|| over all points and frames
+        "undone": float(np.sqrt(fid_all.sum() / np.sum(mag_all**2))),
+        "leakage_px": leak,
+    }
 
 
 def jitter(fields, ideal):
@@ -191,7 +198,6 @@ def run(args) -> dict:
                 st["jitter_ratio_vs_mba"] = (
                     base / st["jitter_px"] if st["jitter_px"] > 0 else float("inf")
                 )
-                st["undone"] = st["fidelity_px"] / st["edit_px"]
                 print(f"{sigma:5.1f} {name:>22} {st['jitter_px']:10.4f} {st['jitter_ratio_vs_mba']:6.2f}x "
                       f"{st['fidelity_px']:12.3f} {100 * st['undone']:6.1f}% {st['leakage_px']:8.3f}")  # fmt: skip
                 results["rows"].append({"head": head, "sigma": sigma, "method": name, **st})
