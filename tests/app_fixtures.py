@@ -69,7 +69,8 @@ def drop_file(qtbot, win, path) -> None:
     mime = QMimeData()
     mime.setUrls([QUrl.fromLocalFile(str(path))])
     pos = QPoint(win.width() // 2, win.height() // 2)
-    enter = QDragEnterEvent(pos.toPointF(), Qt.DropAction.CopyAction, mime, Qt.MouseButton.LeftButton,
+    enter = QDragEnterEvent(pos.toPointF(), Qt.DropAction.CopyAction, mime,
+                            Qt.MouseButton.LeftButton,
                             Qt.KeyboardModifier.NoModifier)  # fmt: skip
     QApplication.sendEvent(win, enter)
     assert enter.isAccepted()

@@ -8,7 +8,8 @@ import cv2
 import numpy as np
 import pytest
 
-from tests.app_fixtures import (  # noqa: F401
+# Fixtures (pytest finds them as module globals): a window, isolated settings, no threads.
+from tests.app_fixtures import (  # noqa: E402, F401
     SAMPLE,
     changed_pixels,
     drop_file,
@@ -26,7 +27,7 @@ def _landmark_cache(tmp_path, monkeypatch):
     monkeypatch.setenv("TSSW_CACHE", str(tmp_path / "cache"))
 
 
-def test_alpha_changes_the_preview_through_the_worker(qtbot, window):
+def test_alpha_changes_the_preview_through_the_worker(qtbot, window):  # noqa: F811
     win = window
     open_sample(qtbot, win)
     win.project.set_frame(50)
@@ -49,7 +50,7 @@ def test_alpha_changes_the_preview_through_the_worker(qtbot, window):
     assert not np.allclose(mba.field, after.field)
 
 
-def test_every_mode_previews(qtbot, window, tmp_path):
+def test_every_mode_previews(qtbot, window, tmp_path):  # noqa: F811
     win = window
     open_sample(qtbot, win)
     win.project.set_frame(30)

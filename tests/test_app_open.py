@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 from PySide6.QtCore import QPoint, Qt
 
-from tests.app_fixtures import (  # noqa: F401  # noqa: F401
+# Fixtures (pytest finds them as module globals): a window, isolated settings, no threads.
+from tests.app_fixtures import (  # noqa: E402, F401
     drop_file,
     isolated_settings,
     no_dangling_threads,
@@ -14,10 +15,8 @@ from tests.app_fixtures import (  # noqa: F401  # noqa: F401
     window,
 )
 
-pytest_plugins = ()
 
-
-def test_drop_opens_sample_and_scrubbing_shows_frames(qtbot, window):
+def test_drop_opens_sample_and_scrubbing_shows_frames(qtbot, window):  # noqa: F811
     win = window
     open_sample(qtbot, win)
     p = win.project
@@ -53,7 +52,7 @@ def test_drop_opens_sample_and_scrubbing_shows_frames(qtbot, window):
     assert win.session.last_latency_ms["frame"] > 0
 
 
-def test_bad_drops_leave_the_project_untouched(qtbot, window, tmp_path):
+def test_bad_drops_leave_the_project_untouched(qtbot, window, tmp_path):  # noqa: F811
     win = window
     open_sample(qtbot, win)
     before = (win.project.info, win.project.detected.copy())
@@ -72,7 +71,7 @@ def test_bad_drops_leave_the_project_untouched(qtbot, window, tmp_path):
     np.testing.assert_array_equal(win.project.detected, before[1])
 
 
-def test_playback_plays_at_the_clip_rate(qtbot, window):
+def test_playback_plays_at_the_clip_rate(qtbot, window):  # noqa: F811
     win = window
     open_sample(qtbot, win)
     win.first_frame()
