@@ -57,6 +57,17 @@ def test_single_face_returning_elsewhere_keeps_its_id(detector):
     assert results[20].points[:, 0].mean() < results[5].points[:, 0].mean() - 60
 
 
+def test_sudden_jump_is_redetected_under_the_same_id(detector):
+    frames = list(sample_frames()[:24])
+    for i in range(12, 24):
+        frames[i] = np.roll(frames[i], -100, axis=1)  # a cut: the face jumps 100 px
+    tracker = FaceTracker(detector, every=100)
+    results = list(tracker.track(frames))
+    assert all(r.track_id == 0 and np.isfinite(r.points).all() for r in results)
+    assert results[12].detected and tracker.stats["detections"] == 2
+    assert abs(results[12].points[:, 0].mean() - results[11].points[:, 0].mean() + 100) < 5
+
+
 def test_two_faces_are_separate_tracks_and_selectable(detector):
     frames = [two_faces(f) for f in sample_frames()[:8]]
     big = list(FaceTracker(detector).track(frames))

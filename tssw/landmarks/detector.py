@@ -43,6 +43,15 @@ class Face:
         return max(self.bbox[2] - self.bbox[0], 0.0) * max(self.bbox[3] - self.bbox[1], 0.0)
 
 
+def box_iou(a, b) -> float:
+    """Intersection over union of two ``(x0, y0, x1, y1)`` boxes."""
+    ix = max(0.0, min(a[2], b[2]) - max(a[0], b[0]))
+    iy = max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
+    inter = ix * iy
+    union = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter
+    return inter / union if union > 0 else 0.0
+
+
 def to_gray(image: np.ndarray) -> np.ndarray:
     """(H, W, 3) uint8 BGR or (H, W) uint8 -> contiguous (H, W) uint8 gray."""
     image = np.asarray(image)
@@ -150,12 +159,14 @@ class DlibDetector:
         pts = self._fit_gray(to_gray(image), bbox)
         return pts, shape_plausibility(pts)
 
-    def face_score(self, image: np.ndarray, bbox, floor: float = -1.0) -> float:
-        """Best HOG score near ``bbox``: evidence that a face really is there.
+    def face_score(self, image: np.ndarray, bbox, floor: float = -1.0, min_iou=0.45) -> float:
+        """Best HOG score of a window on ``bbox``: evidence that a face really is there.
 
         The region around the box (twice its size) is rescaled so the box is about 1.15 HOG
         windows wide and scanned with a lowered threshold, so this costs a few milliseconds
-        whatever the resolution. Returns ``floor`` when no window scores above it.
+        whatever the resolution. Only windows overlapping the box by ``min_iou`` (intersection
+        over union) count, so a face next to a drifted fit does not vouch for it. Returns
+        ``floor`` when no such window scores above it.
         """
         gray = to_gray(image)
         x0, y0, x1, y1 = bbox
@@ -171,8 +182,16 @@ class DlibDetector:
         crop = gray[ay0:ay1, ax0:ax1]
         f = 1.15 * HOG_WINDOW / size
         crop = cv2.resize(crop, None, fx=f, fy=f, interpolation=cv2.INTER_AREA if f < 1 else 1)
+        pad = 0
         if min(crop.shape) < HOG_WINDOW:
             pad = HOG_WINDOW - min(crop.shape) + 8
             crop = cv2.copyMakeBorder(crop, pad, pad, pad, pad, cv2.BORDER_REPLICATE)
         found = self._scan(np.ascontiguousarray(crop), 0, floor)
-        return max((s for *_, s in found), default=floor)
+        best = floor
+        for wx0, wy0, wx1, wy1, score in found:
+            # Back to image pixels; only a window on the box counts, not a face beside it.
+            win = [ax0 + (wx0 - pad) / f, ay0 + (wy0 - pad) / f]
+            win += [ax0 + (wx1 - pad) / f, ay0 + (wy1 - pad) / f]
+            if box_iou(win, bbox) >= min_iou:
+                best = max(best, score)
+        return best

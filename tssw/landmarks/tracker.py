@@ -24,7 +24,7 @@ import numpy as np
 
 from tssw.errors import Cancelled
 from tssw.landmarks import confidence as conf
-from tssw.landmarks.detector import DlibDetector, to_gray
+from tssw.landmarks.detector import DlibDetector, box_iou, to_gray
 from tssw.landmarks.filters import OneEuroFilter
 from tssw.landmarks.layout import STABLE
 
@@ -67,20 +67,13 @@ def _anchor(points: np.ndarray) -> tuple[np.ndarray, float]:
     return c, float(np.sqrt(((s - c) ** 2).sum(axis=1).mean()))
 
 
-def _iou(a, b) -> float:
-    ix = max(0.0, min(a[2], b[2]) - max(a[0], b[0]))
-    iy = max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
-    inter = ix * iy
-    union = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter
-    return inter / union if union > 0 else 0.0
-
-
 class _Track:
     def __init__(self, track_id: int, face, confidence: float):
         self.id = track_id
         self.calibrate(face.points, face.bbox)
         self.points = face.points
         self.confidence = confidence
+        self.center = _anchor(face.points)[0]  # where it was last seen with confidence
 
     def calibrate(self, points, bbox) -> None:
         # The detector's box in units of the STABLE frame: lets a box be rebuilt from points
@@ -153,6 +146,14 @@ class FaceTracker:
         c, r = _anchor(pts)
         box = tuple(np.r_[c, c] + r * tr.box_rel)
         tr.confidence = conf.combine(p, self.detector.face_score(gray, box))
+        if tr.confidence >= self.min_confidence:
+            tr.center = c
+
+    @staticmethod
+    def _lose(tr: _Track, live: list, lost: dict) -> None:
+        lost.pop(tr.id, None)  # re-insert: dict order is the order of loss
+        lost[tr.id] = tr.center
+        live.remove(tr)
 
     def _detect(self, gray, live: list[_Track], lost: dict, next_id: list[int]):
         faces = self.detector.detect(gray)[: self.max_faces]
@@ -162,8 +163,8 @@ class FaceTracker:
             if not unmatched:
                 break
             box = tr.box()
-            best = max(unmatched, key=lambda f: _iou(f.bbox, box))
-            if _iou(best.bbox, box) < 0.3:
+            best = max(unmatched, key=lambda f: box_iou(f.bbox, box))
+            if box_iou(best.bbox, box) < 0.3:
                 continue
             unmatched.remove(best)
             tr.detected = True
@@ -171,6 +172,12 @@ class FaceTracker:
                 tr.points = best.points
                 tr.calibrate(best.points, best.bbox)
                 tr.confidence = conf.combine(conf.shape_plausibility(best.points), best.score)
+                tr.center = _anchor(best.points)[0]
+        # Tracks whose fit failed and that no detection confirmed are lost now, before the
+        # new detections are named, so a face that jumped (a cut, a fast move) can take its
+        # old id back instead of starting a new track.
+        for tr in [t for t in live if t.confidence < self.min_confidence]:
+            self._lose(tr, live, lost)
         alone = not live  # nobody is tracked: a single returning face is the lost one
         for face in unmatched:
             c = 0.5 * (np.asarray(face.bbox[:2]) + face.bbox[2:])
@@ -223,9 +230,7 @@ class FaceTracker:
                 self._detect(gray, live, lost, next_id)
                 last_detection = index
             for tr in [t for t in live if t.confidence < self.min_confidence]:
-                lost.pop(tr.id, None)  # re-insert: dict order = order of loss
-                lost[tr.id] = _anchor(tr.points)[0]
-                live.remove(tr)
+                self._lose(tr, live, lost)
             yield self._result(index, live)
             if progress is not None:
                 progress(index + 1, total)
