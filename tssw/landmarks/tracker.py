@@ -74,6 +74,7 @@ class _Track:
         self.points = face.points
         self.confidence = confidence
         self.center = _anchor(face.points)[0]  # where it was last seen with confidence
+        self.detected = False
 
     def calibrate(self, points, bbox) -> None:
         # The detector's box in units of the STABLE frame: lets a box be rebuilt from points
@@ -216,6 +217,7 @@ class FaceTracker:
         lost: dict[int, np.ndarray] = {}  # id -> centre where it was last seen
         next_id = [0]
         last_detection = -(10**9)
+        self.stats = {"frames": 0, "detections": 0, "lost_frames": 0}
         if self.filter is not None:
             self.filter.reset()
         for index, frame in enumerate(frames):
