@@ -84,3 +84,39 @@ def test_still_image(tmp_path):
     assert main(["landmarks", LFPW_IMAGE, "-o", str(out), "--quiet"]) == 0
     seq = load_json(str(out))
     assert len(seq) == 1 and seq.found.all() and (seq.video.width, seq.video.height) == (300, 450)
+
+
+def _encode(path, n, w, h):
+    """A real clip made with a real codec (MPEG-4 part 2 in MP4): moving gray ramps."""
+    import av
+    import numpy as np
+
+    with av.open(str(path), "w") as c:
+        s = c.add_stream("mpeg4", rate=25)
+        s.width, s.height, s.pix_fmt = w, h, "yuv420p"
+        for i in range(n):
+            img = np.full((h, w, 3), (i * 3) % 256, np.uint8)
+            for p in s.encode(av.VideoFrame.from_ndarray(img, format="bgr24")):
+                c.mux(p)
+        for p in s.encode():
+            c.mux(p)
+
+
+def test_landmarks_of_one_video_are_rejected_for_another(tmp_path):
+    from tssw.errors import LandmarkError
+    from tssw.video import open_video
+
+    out = tmp_path / "lm.json"
+    assert main(["landmarks", SAMPLE, "-o", str(out), "--quiet"]) == 0
+    same_shape = tmp_path / "same_shape.mp4"
+    _encode(same_shape, 75, 360, 288)
+    other = tmp_path / "other.mp4"
+    _encode(other, 20, 320, 240)
+    with open_video(str(same_shape)) as r:
+        with pytest.raises(LandmarkError, match="content differs"):
+            load_json(str(out), r.info, str(same_shape))
+    with open_video(str(other)) as r:
+        with pytest.raises(LandmarkError) as err:
+            load_json(str(out), r.info, str(other))
+    msg = str(err.value)
+    assert "other.mp4" in msg and "75" in msg and "20 frames" in msg and "320x240" in msg
