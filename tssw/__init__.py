@@ -9,10 +9,12 @@ from tssw.errors import Cancelled, LandmarkError, TsswError, VideoError
 from tssw.lattice import LatticeGrid, bspline_basis
 from tssw.mba import mba
 from tssw.solver import StepInfo, tssw_energy, tssw_step
-from tssw.warp import METHODS, Warper
+from tssw.warp import DEFAULT_ALPHA, DEFAULT_BETA, METHODS, Warper
 
 __all__ = [
     "Cancelled",
+    "DEFAULT_ALPHA",
+    "DEFAULT_BETA",
     "LandmarkError",
     "LatticeGrid",
     "METHODS",

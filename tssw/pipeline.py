@@ -21,7 +21,7 @@ import numpy as np
 
 from tssw.errors import Cancelled, LandmarkError, VideoError
 from tssw.modes import Clip, make_mode, warp_rows
-from tssw.warp import METHODS, Warper
+from tssw.warp import DEFAULT_BETA, METHODS, Warper
 
 
 def cache_dir() -> Path:
@@ -138,7 +138,7 @@ def render(
     landmarks=None,
     method: str = "tssw",
     alpha: float = 0.8,
-    beta: float = 1.0,
+    beta: float = DEFAULT_BETA,
     frame_range=None,
     progress=None,
     cancel=None,

@@ -22,6 +22,11 @@ from tssw.solver import tssw_step
 
 METHODS = ("tssw", "mba", "mls-rigid", "mls-similarity", "tps")
 SUBPIXEL_EPS = 1.0 / 64
+# The paper's alpha; beta raised from its 1.0. `tssw bench coherence` (sigma = 1 px, static
+# and moving head) gave beta = 1: 2.15x less jitter than per-frame MBA with 65% of the edit
+# undone; beta = 5: 2.45x with 30% undone (better on both counts); beta = 20: 2.1x, 11%.
+DEFAULT_ALPHA = 0.8
+DEFAULT_BETA = 5.0
 
 
 class Warper:
@@ -34,7 +39,8 @@ class Warper:
     level : int, default 6
         Finest lattice level (spacing ``min(H, W) / 2**level``).
     alpha, beta : float
-        TSSW smoothness and feature-point weights (> 0).
+        TSSW smoothness and feature-point weights (> 0). The default beta is 5, not the
+        paper's 1: see ``DEFAULT_BETA`` and the README's coherence table.
     method : {"tssw", "mba", "mls-rigid", "mls-similarity", "tps"}
         ``tssw`` starts each shot with MBA and then steps with the temporal energy; the
         others solve every frame alone (the baselines).
@@ -60,8 +66,8 @@ class Warper:
         height: int,
         width: int,
         level: int = 6,
-        alpha: float = 0.8,
-        beta: float = 1.0,
+        alpha: float = DEFAULT_ALPHA,
+        beta: float = DEFAULT_BETA,
         method: str = "tssw",
         motion_compensation: bool = False,
         rtol: float = 1e-6,

@@ -6,7 +6,7 @@ import threading
 
 from tssw.cli._progress import ProgressBar
 from tssw.errors import Cancelled
-from tssw.warp import METHODS
+from tssw.warp import DEFAULT_BETA, METHODS
 
 MODES = ("expression", "beauty", "makeup", "replacement")
 
@@ -33,7 +33,7 @@ def register(subparsers) -> None:
     p.add_argument("--source", help="replacement: the clip whose face is used")
     p.add_argument("--offset", type=int, help="replacement: fixed source offset (no DTW)")
     p.add_argument("--alpha", type=float, default=0.8, help="TSSW smoothness (0.8)")
-    p.add_argument("--beta", type=float, default=1.0, help="TSSW feature weight (1.0)")
+    p.add_argument("--beta", type=float, default=DEFAULT_BETA, help=f"TSSW feature weight ({DEFAULT_BETA:g})")
     p.add_argument("--method", choices=METHODS, default="tssw")
     p.add_argument("--landmarks", help="landmarks JSON of the input (default: track, cached)")
     p.add_argument("--range", dest="frame_range", help="frames A:B (end exclusive)")
