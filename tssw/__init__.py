@@ -5,6 +5,19 @@ Coordinates everywhere are ``(x, y)`` pixels, 0-based, ``x`` along columns; imag
 ``(H, W, 3)`` uint8 BGR (OpenCV's order) unless a docstring says otherwise.
 """
 
+import os
+
+# The engine's dense products are small (at most ~1000 x 120); a multi-threaded BLAS only
+# spin-waits on them, and under load (decode and encode threads beside the solve, other
+# processes) that turned a 0.9 ms surface into 48 ms, measured here. One BLAS thread, unless
+# the user sets TSSW_BLAS_THREADS.
+_BLAS_THREADS = int(os.environ.get("TSSW_BLAS_THREADS", "1"))
+os.environ.setdefault("OPENBLAS_NUM_THREADS", str(_BLAS_THREADS))
+
+from threadpoolctl import threadpool_limits  # noqa: E402
+
+threadpool_limits(_BLAS_THREADS, user_api="blas")
+
 from tssw.errors import Cancelled, LandmarkError, TsswError, VideoError
 from tssw.lattice import LatticeGrid, bspline_basis
 from tssw.mba import mba
