@@ -6,7 +6,8 @@ decoding and tracking share it; both are timed apart. Accuracy is the normalized
 ``landmarks/`` (300-W ``.pts`` are 1-based: 1 is subtracted; the 300-W/300-VW JSON files
 carry the same values). Jitter is the mean frame-to-frame motion of the 68 points over
 frames where the face is nearly still, found from the image alone (median Farneback flow in
-the face box below 0.15 px/frame), raw and with the One Euro filter.
+the face box below 0.15 px/frame), raw, with the One Euro filter, and for comparison
+without tracking (detector and fit in its box on every frame).
 """
 
 from __future__ import annotations
@@ -198,6 +199,14 @@ def bench_jitter(clips, detector, every: int, limit: int | None) -> list[dict]:
             for r in FaceTracker(detector, every=every).track(keep_gray(frames)):
                 raw.append(r.points)
         raw = np.array(raw)
+        # Baseline without tracking: detect every frame and fit in the detector's box.
+        per_frame = []
+        for g, p in zip(grays, raw, strict=True):
+            faces = detector.detect(g)
+            c = np.nanmean(p, axis=0) if np.isfinite(p).all() else None
+            near = [f for f in faces if c is not None and f.bbox[0] <= c[0] <= f.bbox[2]]
+            per_frame.append(near[0].points if near else np.full((68, 2), np.nan))
+        per_frame = np.array(per_frame)
         # The tracker's filter is applied to its output only, so filtering the raw output
         # here gives exactly what FaceTracker(filter=...) would report.
         filt = OneEuroFilter(fps, **ONE_EURO)
@@ -205,7 +214,7 @@ def bench_jitter(clips, detector, every: int, limit: int | None) -> list[dict]:
         still = _still_mask(grays, raw)
         io = np.nanmedian(interocular(raw))
         row = {"clip": label, "frames": len(raw), "still_frames": int(still.sum()), "io_px": io}
-        for name, pts in (("raw", raw), ("one_euro", smooth)):
+        for name, pts in (("raw", raw), ("one_euro", smooth), ("detect_each", per_frame)):
             step = np.linalg.norm(pts[1:] - pts[:-1], axis=2).mean(axis=1)  # (T-1,)
             s = step[still[1:]]
             row[f"jitter_{name}_px"] = float(s.mean()) if len(s) else None
@@ -301,13 +310,14 @@ def run(args) -> dict:
     print(f"\nJitter on nearly still faces (median face flow < {STILL_FLOW} px/frame)")
     print(
         f"{'clip':22s} {'frames':>6s} {'still':>5s} {'raw px':>7s} {'raw %io':>7s} "
-        f"{'1euro px':>8s} {'1euro %io':>9s} {'1euro offset moving px':>22s}"
+        f"{'1euro px':>8s} {'1euro %io':>9s} {'det-each px':>11s} {'1euro offset moving px':>22s}"
     )
     for r in jit:
         print(
             f"{r['clip']:22s} {r['frames']:6d} {r['still_frames']:5d} "
             f"{_fmt(r['jitter_raw_px'], '.3f'):>7s} {_fmt(r['jitter_raw_pct_io']):>7s} "
             f"{_fmt(r['jitter_one_euro_px'], '.3f'):>8s} {_fmt(r['jitter_one_euro_pct_io']):>9s} "
+            f"{_fmt(r['jitter_detect_each_px'], '.3f'):>11s} "
             f"{_fmt(r['one_euro_offset_moving_px'], '.3f'):>22s}"
         )
     return {

@@ -80,9 +80,21 @@ class DlibDetector:
         about ``80 * longest_side / downscale_to / 2**upsample`` pixels wide.
     threshold : float
         HOG score a window needs to count as a face (dlib's default is 0).
+    fit_size : int or None
+        dlib's predictor returns whole-pixel points; faces whose box is smaller than this
+        many pixels are fitted in an enlarged copy of their region, so the points have a
+        1/scale px step. On the webcam clips 400 cut still-face jitter by about a quarter
+        (0.39 to 0.29 px/frame) for 0.5 ms per fit, NME unchanged. None fits at the
+        image's own resolution.
     """
 
-    def __init__(self, upsample: int = 0, downscale_to: int | None = 640, threshold: float = 0.0):
+    def __init__(
+        self,
+        upsample: int = 0,
+        downscale_to: int | None = 640,
+        threshold: float = 0.0,
+        fit_size: int | None = 400,
+    ):
         import dlib
         import face_recognition_models
 
@@ -91,6 +103,7 @@ class DlibDetector:
         self.upsample = int(upsample)
         self.downscale_to = downscale_to
         self.threshold = float(threshold)
+        self.fit_size = fit_size
         self._dlib = dlib
         self._detector = dlib.get_frontal_face_detector()
         path = face_recognition_models.pose_predictor_model_location()
@@ -134,6 +147,32 @@ class DlibDetector:
         return faces
 
     def _fit_gray(self, gray: np.ndarray, bbox) -> np.ndarray:
+        size = max(bbox[2] - bbox[0], bbox[3] - bbox[1])
+        scale = self.fit_size / size if self.fit_size else 1.0
+        if scale <= 1.0:
+            return self._predict(gray, bbox)
+        # dlib returns whole-pixel points: fit in an enlarged copy of the face region so the
+        # rounding step is 1/scale px (less jitter), at the cost of one small resize.
+        h, w = gray.shape
+        m = 0.6 * size
+        ax0, ay0 = int(max(bbox[0] - m, 0)), int(max(bbox[1] - m, 0))
+        ax1, ay1 = int(min(bbox[2] + m, w)), int(min(bbox[3] + m, h))
+        if ax1 - ax0 < 4 or ay1 - ay0 < 4:
+            return self._predict(gray, bbox)
+        crop = cv2.resize(
+            gray[ay0:ay1, ax0:ax1], None, fx=scale, fy=scale, interpolation=cv2.INTER_LINEAR
+        )
+        # Pixel centres: x_crop = (x - ax0 + 0.5) * scale - 0.5.
+        box = [
+            (bbox[0] - ax0 + 0.5) * scale - 0.5,
+            (bbox[1] - ay0 + 0.5) * scale - 0.5,
+            (bbox[2] - ax0 + 0.5) * scale - 0.5,
+            (bbox[3] - ay0 + 0.5) * scale - 0.5,
+        ]
+        pts = self._predict(crop, box)
+        return (pts + 0.5) / scale - 0.5 + np.array([ax0, ay0])
+
+    def _predict(self, gray: np.ndarray, bbox) -> np.ndarray:
         x0, y0, x1, y1 = (int(round(v)) for v in bbox)
         rect = self._dlib.rectangle(x0, y0, max(x1 - 1, x0 + 1), max(y1 - 1, y0 + 1))
         shape = self._predictor(gray, rect)
