@@ -100,7 +100,8 @@ def run_method(name, imgs, q, p, face_masks, boxes, alpha, beta):
     if filt == "moving-average":
         q, p = moving_average(q, 5), moving_average(p, 5)
     elif filt == "one-euro":
-        q, p = OneEuroFilter(25, 1.0, 0.05).run(q), OneEuroFilter(25, 1.0, 0.05).run(p)
+        fq, fp = OneEuroFilter(25, 1.0, 0.05), OneEuroFilter(25, 1.0, 0.05)
+        q, p = np.stack([fq(x) for x in q]), np.stack([fp(x) for x in p])
     warper = Warper(H, W, alpha=alpha, beta=beta, method=method, motion_compensation=mc)
     fields, fid, mag, leak = [], [], [], 0.0
     grid = warper.grid
