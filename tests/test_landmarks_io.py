@@ -123,3 +123,17 @@ def test_sequence_checks_shapes():
         LandmarkSequence(v, np.zeros((2, 66, 2)))
     with pytest.raises(LandmarkError):
         LandmarkSequence(v, np.zeros((2, 68, 2)), confidence=np.zeros(3))
+
+
+def test_pts_folder_round_trip(tmp_path):
+    from tssw.landmarks.io import load_pts_folder, save_pts_folder
+
+    seq, _ = make_sequence()
+    assert save_pts_folder(seq, str(tmp_path / "pts")) == 5  # frame 2 has no face
+    assert sorted(os.listdir(tmp_path / "pts"))[:2] == ["000001.pts", "000002.pts"]
+    back = load_pts_folder(str(tmp_path / "pts"), seq.video)
+    np.testing.assert_allclose(back.points, seq.points, atol=1e-5)
+    assert not back.found[2]
+    (tmp_path / "pts" / "000099.pts").write_text((tmp_path / "pts" / "000001.pts").read_text())
+    with pytest.raises(LandmarkError, match="frame 98"):
+        load_pts_folder(str(tmp_path / "pts"), seq.video)

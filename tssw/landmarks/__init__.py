@@ -7,7 +7,16 @@ layout is iBUG 68 (see :mod:`tssw.landmarks.layout` for the paper's 66 and the m
 from tssw.landmarks.detector import DlibDetector, Face
 from tssw.landmarks.filters import OneEuroFilter
 from tssw.landmarks.forehead import auto_forehead, place_forehead, propagate_forehead
-from tssw.landmarks.io import load_csv, load_json, read_pts, save_csv, save_json, write_pts
+from tssw.landmarks.io import (
+    load_csv,
+    load_json,
+    load_pts_folder,
+    read_pts,
+    save_csv,
+    save_json,
+    save_pts_folder,
+    write_pts,
+)
 from tssw.landmarks.layout import STABLE, TO66, face_hull, interocular, to66, to68
 from tssw.landmarks.sequence import LandmarkSequence, VideoIdentity
 from tssw.landmarks.tracker import FaceTracker, TrackResult
@@ -27,11 +36,13 @@ __all__ = [
     "interocular",
     "load_csv",
     "load_json",
+    "load_pts_folder",
     "place_forehead",
     "propagate_forehead",
     "read_pts",
     "save_csv",
     "save_json",
+    "save_pts_folder",
     "to66",
     "to68",
     "write_pts",

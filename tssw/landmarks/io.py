@@ -252,3 +252,43 @@ def write_pts(path: str, points: np.ndarray) -> None:
         fh.write("}\n")
 
     _atomic_write(path, write)
+
+
+def save_pts_folder(seq: LandmarkSequence, folder: str, first_frame: int = 1) -> int:
+    """Write one 300-VW style ``.pts`` file per frame with a face: ``000001.pts`` is frame 0
+    when ``first_frame`` is 1 (300-VW numbers frames from 1). Returns the files written."""
+    os.makedirs(folder, exist_ok=True)
+    n = 0
+    for t in np.flatnonzero(seq.found):
+        write_pts(os.path.join(folder, f"{t + first_frame:06d}.pts"), seq.points[t])
+        n += 1
+    return n
+
+
+def load_pts_folder(folder: str, video: VideoIdentity, first_frame: int = 1) -> LandmarkSequence:
+    """Read a folder of per-frame 68-point ``.pts`` files (named by frame number, e.g.
+    300-VW's ``000001.pts``) into a sequence; frames without a file are missing."""
+    if not os.path.isdir(folder):
+        raise LandmarkError(f"not a folder of .pts files: {folder}")
+    pts = np.full((video.frame_count, 68, 2), np.nan)
+    found = 0
+    for name in sorted(os.listdir(folder)):
+        stem, ext = os.path.splitext(name)
+        if ext.lower() != ".pts":
+            continue
+        digits = "".join(ch for ch in stem if ch.isdigit())
+        if not digits:
+            raise LandmarkError(f"{name}: a per-frame .pts file needs the frame number in its name")
+        t = int(digits) - first_frame
+        if not 0 <= t < video.frame_count:
+            raise LandmarkError(
+                f"{name} is frame {t} but the video has frames 0..{video.frame_count - 1}"
+            )
+        p = read_pts(os.path.join(folder, name))
+        if p.shape != (68, 2):
+            raise LandmarkError(f"{name} has {len(p)} points; 68 are needed")
+        pts[t] = p
+        found += 1
+    if found == 0:
+        raise LandmarkError(f"no .pts files in {folder}")
+    return LandmarkSequence(video, pts, meta={"imported_from": os.path.basename(folder)})
