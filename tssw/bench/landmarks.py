@@ -17,6 +17,7 @@ import json
 import os
 import statistics
 import time
+from functools import partial
 
 import cv2
 import numpy as np
@@ -94,6 +95,38 @@ def bench_speed(clips, detector, every: int, limit: int | None) -> list[dict]:
                 "decode_ms": 1000 * clock["decode"] / max(n, 1),
             }
         )
+    return rows
+
+
+def bench_stages(clips, detector, repeats: int = 30) -> list[dict]:
+    """Median milliseconds of each per-frame stage on one frame of each clip."""
+    from tssw.landmarks.detector import to_gray
+    from tssw.video import open_video
+
+    rows = []
+    for label, path in clips:
+        with open_video(path) as reader:
+            frame = reader.frame(min(10, len(reader) - 1))
+        gray = to_gray(frame)
+        faces = detector.detect(gray)
+        if not faces:
+            continue
+        box = faces[0].bbox
+        stages = {
+            "gray": partial(to_gray, frame),
+            "fit": partial(detector.fit, gray, box),
+            "face_score": partial(detector.face_score, gray, box),
+            "detect": partial(detector.detect, gray),
+        }
+        row = {"clip": label, "size": f"{frame.shape[1]}x{frame.shape[0]}"}
+        for name, fn in stages.items():
+            times = []
+            for _ in range(repeats):
+                t = time.perf_counter()
+                fn()
+                times.append(time.perf_counter() - t)
+            row[f"{name}_ms"] = 1000 * statistics.median(times)
+        rows.append(row)
     return rows
 
 
@@ -254,6 +287,14 @@ def run(args) -> dict:
         clips += [("liveportrait/" + os.path.basename(p), p) for p in lp]
         limit, jitter_limit = 1000, None
     print(f"Landmarks benchmark ({pinned}; machine shared with other jobs: medians quoted)")
+    stages = bench_stages([clips[0], clips[-1]], detector)
+    print("\nPer-frame stages (median ms): tracking costs gray + fit + face_score per face,")
+    print("plus detect every N frames")
+    for r in stages:
+        print(
+            f"  {r['clip']:32s} {r['size']:>9s}  gray {r['gray_ms']:.2f}  fit {r['fit_ms']:.2f}"
+            f"  face_score {r['face_score_ms']:.2f}  detect {r['detect_ms']:.2f}"
+        )
     speed = bench_speed(clips, detector, args.every, limit)
     print(f"\nSpeed with tracking (detector every {args.every} frames or on a weak fit)")
     print(
@@ -326,6 +367,7 @@ def run(args) -> dict:
         "every": args.every,
         "speed": speed,
         "speed_summary": summary,
+        "stages": stages,
         "accuracy": acc,
         "jitter": jit,
         "one_euro": ONE_EURO,

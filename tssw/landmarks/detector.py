@@ -201,7 +201,7 @@ class DlibDetector:
     def face_score(self, image: np.ndarray, bbox, floor: float = -1.0, min_iou=0.45) -> float:
         """Best HOG score of a window on ``bbox``: evidence that a face really is there.
 
-        The region around the box (twice its size) is rescaled so the box is about 1.15 HOG
+        The region around the box (1.5 times its size) is rescaled so the box is about 1.15 HOG
         windows wide and scanned with a lowered threshold, so this costs a few milliseconds
         whatever the resolution. Only windows overlapping the box by ``min_iou`` (intersection
         over union) count, so a face next to a drifted fit does not vouch for it. Returns
@@ -214,8 +214,9 @@ class DlibDetector:
             return floor
         cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
         h, w = gray.shape
-        ax0, ay0 = int(max(cx - size, 0)), int(max(cy - size, 0))
-        ax1, ay1 = int(min(cx + size, w)), int(min(cy + size, h))
+        half = 0.75 * size  # the box plus a quarter of its size around: faces move less per frame
+        ax0, ay0 = int(max(cx - half, 0)), int(max(cy - half, 0))
+        ax1, ay1 = int(min(cx + half, w)), int(min(cy + half, h))
         if ax1 - ax0 < 16 or ay1 - ay0 < 16:
             return floor
         crop = gray[ay0:ay1, ax0:ax1]
