@@ -18,7 +18,7 @@ from tssw.lattice import LatticeGrid
 from tssw.mba import mba
 from tssw.motion import estimate_face_motion, transport_lattice
 from tssw.region import face_region, roi_node_mask
-from tssw.solver import tssw_step
+from tssw.solver_box import fft_friendly_box, tssw_step_box
 
 METHODS = ("tssw", "mba", "mls-rigid", "mls-similarity", "tps")
 SUBPIXEL_EPS = 1.0 / 64
@@ -262,15 +262,16 @@ class Warper:
                 self.stats["motion"] = motion
                 if motion is not None:
                     prev = transport_lattice(g, prev, motion)
-            psi, info = tssw_step(
-                g, prev, pts, vals, self.alpha, self.beta,
-                rtol=self.rtol, maxiter=self.maxiter, return_info=True,
+            # Only nodes whose support meets the ROI are solved for; the rest are held at
+            # zero, so the state matches the picture and the smoothness term cannot creep
+            # across the frame over a long shot (tssw.solver_box).
+            box = fft_friendly_box(roi_node_mask(g, region.roi))
+            psi, info = tssw_step_box(
+                g, prev, pts, vals, box, self.alpha, self.beta,
+                rtol=self.rtol, maxiter=self.maxiter,
             )  # fmt: skip
             self.stats["cg_iterations"] = info.iterations
-            # Nodes whose support misses the ROI are not shown; zero them so the state
-            # matches the picture and the smoothness term cannot creep across the frame
-            # over a long shot.
-            psi[:, ~roi_node_mask(g, region.roi)] = 0.0
+            self.stats["node_box"] = box
         self.psi = psi
         self._prev_gray = gray
         fit = g.evaluate(psi, P[_inside(P, g.height, g.width)])
