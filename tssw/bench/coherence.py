@@ -88,9 +88,11 @@ def add_arguments(parser) -> None:
     parser.add_argument("--sigmas", default="0,0.5,1,2")
     parser.add_argument("--betas", default="1,5,20", help="TSSW beta values to compare")
     parser.add_argument("--alpha", type=float, default=0.8)
+    parser.add_argument("--level", type=int, default=6, help="finest lattice level")
+    parser.add_argument("--methods", default=None, help="comma list (default: all)")
 
 
-def run_method(name, imgs, q, p, face_masks, boxes, alpha, beta):
+def run_method(name, imgs, q, p, face_masks, boxes, alpha, beta, level=6):
     """Fields of one method over the sequence -> (fields (T,2,H,W) on masks, stats)."""
     method, mc, filt = name, False, None
     if name.startswith("tssw"):
@@ -102,7 +104,9 @@ def run_method(name, imgs, q, p, face_masks, boxes, alpha, beta):
     elif filt == "one-euro":
         fq, fp = OneEuroFilter(25, 1.0, 0.05), OneEuroFilter(25, 1.0, 0.05)
         q, p = np.stack([fq(x) for x in q]), np.stack([fp(x) for x in p])
-    warper = Warper(H, W, alpha=alpha, beta=beta, method=method, motion_compensation=mc)
+    warper = Warper(
+        H, W, level=level, alpha=alpha, beta=beta, method=method, motion_compensation=mc
+    )
     fields, fid, mag, leak = [], [], [], 0.0
     grid = warper.grid
     for t in range(len(imgs)):
@@ -159,6 +163,8 @@ def run(args) -> dict:
     methods += ["mba", "mls-rigid", "mls-similarity", "tps", "mba+moving-average", "mba+one-euro"]
     if args.quick:
         methods = ["tssw b=5", "tssw b=5+mc", "mba", "mls-similarity", "mba+one-euro"]
+    if args.methods:
+        methods = args.methods.split(",")
     results = {"frames": frames, "alpha": args.alpha, "rows": []}
     rng = np.random.default_rng(0)
     cell = min(H, W) / 64
@@ -181,7 +187,8 @@ def run(args) -> dict:
         ideal = np.array([ideal_w.field(np.delete(true[t], DROP, 0), np.delete(ideal_p[t], DROP, 0))[:, masks[t]]
                           for t in range(frames)])  # fmt: skip
         head = "moving" if moving else "static"
-        print(f"\n{head} head, {frames} frames, expression c = 1.3, alpha = {args.alpha}")
+        print(f"\n{head} head, {frames} frames, expression c = 1.3, alpha = {args.alpha}, "
+              f"level {args.level}")  # fmt: skip
         print(f"{'sigma':>5} {'method':>22} {'jitter px':>10} {'vs MBA':>7} {'fidelity px':>12} "
               f"{'undone':>7} {'leak px':>8}")  # fmt: skip
         for sigma in sigmas:
@@ -191,7 +198,9 @@ def run(args) -> dict:
             rows = {}
             for name in methods:
                 beta = float(name.split("b=")[1].split("+")[0]) if name.startswith("tssw") else 1.0
-                fields, st = run_method(name, imgs, q66, p66, masks, boxes, args.alpha, beta)
+                fields, st = run_method(
+                    name, imgs, q66, p66, masks, boxes, args.alpha, beta, args.level
+                )
                 st["jitter_px"] = jitter(fields, ideal)
                 rows[name] = st
             base = rows["mba"]["jitter_px"]
