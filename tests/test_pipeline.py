@@ -47,7 +47,8 @@ def test_landmarks_found_and_cached(cache, seq):
     assert np.isfinite(seq.forehead[seq.found]).all()
     assert len(list(cache.glob("*.json"))) == 1
     again = clip_landmarks(SAMPLE)
-    np.testing.assert_array_equal(again.points, seq.points)
+    # the JSON cache keeps points to 1/1000 px
+    np.testing.assert_allclose(again.points, seq.points, atol=1e-3)
 
 
 def test_c_one_leaves_every_frame_bit_exact(seq):

@@ -41,29 +41,26 @@ def clip_landmarks(path, *, landmarks=None, progress=None, cancel=None, use_cach
     ------
     LandmarkError when the given file belongs to another video; VideoError for bad video.
     """
-    from tssw.landmarks import FaceTracker, io
-    from tssw.landmarks.forehead import auto_forehead
-    from tssw.landmarks.sequence import LandmarkSequence, VideoIdentity
+    from tssw.landmarks import io
+    from tssw.landmarks.pipeline import track_video
+    from tssw.landmarks.sequence import VideoIdentity
     from tssw.video import open_video
 
     path = str(path)
     with open_video(path) as reader:
         info = reader.info
-        if landmarks is not None:
-            return io.load_json(str(landmarks), info, path)
-        identity = VideoIdentity.from_info(info, path)
-        key = (identity.content_hash or "nohash").split(":")[-1][:24]
-        cached = cache_dir() / f"{key}-{identity.frame_count}.json"
-        if use_cache and cached.is_file():
-            try:
-                return io.load_json(str(cached), info, path)
-            except LandmarkError:
-                pass  # a stale or damaged cache entry is simply recomputed
-        tracker = FaceTracker(fps=float(info.fps))
-        results = tracker.track(reader, progress=progress, cancel=cancel, total=info.frame_count)
-        seq = LandmarkSequence.from_results(identity, results, meta={"tracker": "dlib"})
-    if seq.found.any() and not np.isfinite(seq.forehead).any():
-        seq.forehead = auto_forehead(seq.points)
+    if landmarks is not None:
+        return io.load_json(str(landmarks), info, path)
+    identity = VideoIdentity.from_info(info, path)
+    key = (identity.content_hash or "nohash").split(":")[-1][:24]
+    cached = cache_dir() / f"{key}-{identity.frame_count}.json"
+    if use_cache and cached.is_file():
+        try:
+            return io.load_json(str(cached), info, path)
+        except LandmarkError:
+            pass  # a stale or damaged cache entry is simply recomputed
+    # The same tracking as `tssw landmarks` (forehead points and their anchors included).
+    seq = track_video(path, progress=progress, cancel=cancel)
     if use_cache:
         try:
             cached.parent.mkdir(parents=True, exist_ok=True)
