@@ -30,12 +30,16 @@ class FaceRegion:
     start_level : int
         Coarsest MBA level: its cells are small enough that MBA's support ends inside the
         ROI.
+    ring_roi : (x0, y0, x1, y1) ints
+        The ring's box grown by two finest cells: where the TSSW lattice is kept non-zero
+        (the ring pins the field to zero, so beyond it only MBA's coarse levels would spill).
     """
 
     face_box: tuple[float, float, float, float]
     ring: np.ndarray
     roi: tuple[int, int, int, int]
     start_level: int
+    ring_roi: tuple[int, int, int, int]
 
 
 def face_region(
@@ -83,16 +87,18 @@ def face_region(
     want = max(coarse_fraction * size, fine)
     start = int(np.clip(np.ceil(np.log2(short / want)), 0, level))
     coarse = short / 2**start
+
     # MBA at a level only sets the 4x4 nodes around its data points, so a level's surface
     # vanishes beyond two of its cells from the outermost point (the ring).
-    grow = 2 * coarse + fine
-    roi = (
-        int(max(0, np.floor(rx0 - grow))),
-        int(max(0, np.floor(ry0 - grow))),
-        int(min(width, np.ceil(rx1 + grow) + 1)),
-        int(min(height, np.ceil(ry1 + grow) + 1)),
-    )
-    return FaceRegion((x0, y0, x1, y1), ring, roi, start)
+    def grown(g):
+        return (
+            int(max(0, np.floor(rx0 - g))),
+            int(max(0, np.floor(ry0 - g))),
+            int(min(width, np.ceil(rx1 + g) + 1)),
+            int(min(height, np.ceil(ry1 + g) + 1)),
+        )
+
+    return FaceRegion((x0, y0, x1, y1), ring, grown(2 * coarse + fine), start, grown(2 * fine))
 
 
 def _rectangle_points(x0, y0, x1, y1, step):

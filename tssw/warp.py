@@ -127,13 +127,8 @@ class Warper:
         t0 = time.perf_counter()
         out = frame.copy()
         # A zero field (P == Q) returns the frame untouched, bit for bit.
-        if field_roi is not None and np.any(field_roi):
-            x0, y0, x1, y1 = roi
-            map_x = field_roi[0] + self._xs[None, x0:x1]
-            map_y = field_roi[1] + self._ys[y0:y1, None]
-            out[y0:y1, x0:x1] = cv2.remap(
-                frame, map_x, map_y, cv2.INTER_CUBIC, borderMode=cv2.BORDER_REPLICATE
-            )
+        if field_roi is not None:
+            _remap_active(frame, out, field_roi, roi, self._xs, self._ys)
         self.stats["t_remap"] = 1e3 * (time.perf_counter() - t0)
         return out, self._full_field(field_roi, roi)
 
@@ -253,8 +248,16 @@ class Warper:
 
     def _solve_lattice(self, pts, vals, P, z, region, gray):
         g = self.grid
-        if self.method == "mba" or self.psi is None:
+        if self.method == "mba":
             psi = mba(g, pts, vals, start_level=region.start_level)
+        elif self.psi is None:
+            # A shot starts from MBA, kept to the same node box the TSSW steps use so the
+            # second frame does not drop what MBA's coarse levels spilled beyond the ring.
+            psi = mba(g, pts, vals, start_level=region.start_level)
+            r0, r1, c0, c1 = fft_friendly_box(roi_node_mask(g, region.ring_roi))
+            kept = np.zeros_like(psi)
+            kept[:, r0:r1, c0:c1] = psi[:, r0:r1, c0:c1]
+            psi = kept
         else:
             prev = self.psi
             if self.motion_compensation and gray is not None and self._prev_gray is not None:
@@ -265,7 +268,7 @@ class Warper:
             # Only nodes whose support meets the ROI are solved for; the rest are held at
             # zero, so the state matches the picture and the smoothness term cannot creep
             # across the frame over a long shot (tssw.solver_box).
-            box = fft_friendly_box(roi_node_mask(g, region.roi))
+            box = fft_friendly_box(roi_node_mask(g, region.ring_roi))
             psi, info = tssw_step_box(
                 g, prev, pts, vals, box, self.alpha, self.beta,
                 rtol=self.rtol, maxiter=self.maxiter,
@@ -306,6 +309,28 @@ class Warper:
 
 def _inside(P, height, width):
     return (P[:, 0] >= -1) & (P[:, 0] <= width) & (P[:, 1] >= -1) & (P[:, 1] <= height)
+
+
+def _remap_active(frame, out, field_roi, roi, xs, ys, band=16):
+    """Bicubic remap of the pixels of ``roi`` whose displacement reaches SUBPIXEL_EPS.
+
+    The active part of a face edit is round while the ROI is a box, so each band of
+    ``band`` rows is remapped only between its first and last active columns.
+    """
+    x0, y0, x1, y1 = roi
+    active = np.maximum(np.abs(field_roi[0]), np.abs(field_roi[1])) >= SUBPIXEL_EPS
+    h = y1 - y0
+    for r in range(0, h, band):
+        cols = np.flatnonzero(active[r : r + band].any(axis=0))
+        if len(cols) == 0:
+            continue
+        c0, c1 = cols[0], cols[-1] + 1
+        rows = slice(r, min(r + band, h))
+        map_x = field_roi[0, rows, c0:c1] + xs[None, x0 + c0 : x0 + c1]
+        map_y = field_roi[1, rows, c0:c1] + ys[y0 + rows.start : y0 + rows.stop, None]
+        out[y0 + rows.start : y0 + rows.stop, x0 + c0 : x0 + c1] = cv2.remap(
+            frame, map_x, map_y, cv2.INTER_CUBIC, borderMode=cv2.BORDER_REPLICATE
+        )
 
 
 def _intersect(a, b):
