@@ -30,6 +30,7 @@ class ClipCurves(pg.GraphicsLayoutWidget):
             plot.setLabel("left", label.split(" (")[0])
             plot.setMenuEnabled(False)
             plot.getAxis("left").setWidth(70)
+            plot.getAxis("left").enableAutoSIPrefix(False)
             if first is None:
                 first = plot
             else:

@@ -140,9 +140,12 @@ class Session(QObject):
     # ---- warp analysis (per-frame curves) ------------------------------------------------
     def start_warp_analysis(self) -> None:
         if self.warp_worker is not None:
-            self.warp_worker.quit()
-            wait_for(self.warp_worker)
-            self.warp_worker = None
+            # Abandon the old run without waiting for it (it stops at its next frame);
+            # its remaining messages are no longer wanted.
+            old, self.warp_worker = self.warp_worker, None
+            old.yielded.disconnect()
+            old.finished.disconnect()
+            old.quit()
         spec = self.spec()
         info = self.project.info
         if spec is None or info is None or self.analysis_worker is not None:

@@ -60,6 +60,7 @@ class SurfacePlots(QWidget):
         self.section = self.graphics.addPlot(row=2, col=0, title="cross-section at cursor row")
         self.section.addLegend(offset=(5, 5))
         self.section.setLabel("bottom", "x (px)")
+        self.section.getAxis("left").enableAutoSIPrefix(False)
         self.curve_dx = self.section.plot(pen=pg.mkPen("#ef5350", width=1.5), name="dx")
         self.curve_dy = self.section.plot(pen=pg.mkPen("#42a5f5", width=1.5), name="dy")
         self.graphics.scene().sigMouseMoved.connect(self._on_mouse)
@@ -91,10 +92,18 @@ class SurfacePlots(QWidget):
             self.curve_dx.setData([], [])
             self.curve_dy.setData([], [])
             return
+        h, w = field.shape[1:]
+        x0, y0, x1, y1 = roi if roi is not None else (0, 0, w, h)
         for image, bar, comp in zip(self.images, self.bars, field, strict=True):
-            v = float(np.max(np.abs(comp))) or 1e-3
-            image.setImage(comp, autoLevels=False, levels=(-v, v))
+            # Only the ROI can be non-zero: show it where it sits in the frame.
+            crop = comp[y0:y1, x0:x1]
+            v = float(np.max(np.abs(crop))) if crop.size else 0.0
+            v = v or 1e-3
+            image.setImage(crop, autoLevels=False, levels=(-v, v))
+            image.setRect(x0, y0, x1 - x0, y1 - y0)
             bar.setLevels((-v, v))
+        for plot, _ in self.plots:
+            plot.vb.setRange(xRange=(x0, x1), yRange=(y0, y1), padding=0.05)
         if self.gl_view is not None:
             step = max(1, field.shape[2] // 120)  # keep the mesh light
             z = field[0, ::step, ::step].T * 5

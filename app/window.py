@@ -88,14 +88,20 @@ class MainWindow(QMainWindow):
         for w in (self.mode_panel, self.solver_panel, self.view_panel, self.edit_panel):
             box.addWidget(w)
         box.addStretch(1)
-        self._dock("Controls", controls, right, scroll=True)
-        self._dock("Surfaces", self.surfaces, Qt.DockWidgetArea.LeftDockWidgetArea)
+        controls_dock = self._dock("Controls", controls, right, scroll=True)
+        controls.setMinimumWidth(400)
+        surfaces_dock = self._dock("Surfaces", self.surfaces, Qt.DockWidgetArea.LeftDockWidgetArea)
         bottom = QWidget()
         col = QVBoxLayout(bottom)
         col.setContentsMargins(2, 2, 2, 2)
         col.addWidget(self.timeline)
+        self.curves.setMinimumHeight(160)
+        self.curves.setMaximumHeight(240)
         col.addWidget(self.curves, 1)
-        self._dock("Timeline", bottom, Qt.DockWidgetArea.BottomDockWidgetArea)
+        bottom.setMaximumHeight(340)
+        timeline_dock = self._dock("Timeline", bottom, Qt.DockWidgetArea.BottomDockWidgetArea)
+        self.resizeDocks([controls_dock, surfaces_dock], [430, 380], Qt.Orientation.Horizontal)
+        self.resizeDocks([timeline_dock], [300], Qt.Orientation.Vertical)
 
     def _status_bar(self) -> None:
         bar = self.statusBar()
@@ -164,7 +170,7 @@ class MainWindow(QMainWindow):
         left = result.mba if result.mba is not None else original
         self.viewer.set_frames(left, result.edited)
         self._overlays()
-        self.surfaces.set_field(result.field)
+        self.surfaces.set_field(result.field, result.stats.get("roi"))
         st = result.stats
         if result.P is None:
             text = f"frame {result.t}: no face, shown unchanged"

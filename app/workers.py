@@ -11,7 +11,7 @@ from __future__ import annotations
 import threading
 import time
 
-from PySide6.QtCore import QObject, QThreadPool, Signal
+from PySide6.QtCore import QObject, Signal
 from superqt.utils import GeneratorWorker, thread_worker
 
 from tssw.errors import TsswError
@@ -130,16 +130,20 @@ class PreviewService(QObject):
             self.failed.emit(payload)
 
 
-def wait_for(worker: GeneratorWorker, timeout_ms: int = 5000) -> None:
-    """Block until ``worker`` has left its thread (used on shutdown and in tests)."""
+def wait_for(worker: GeneratorWorker, timeout_ms: int = 5000) -> bool:
+    """Block until ``worker`` has finished (used on shutdown and in tests); True if it did.
+
+    Only this worker is waited for: the pool's other threads (the preview loop) keep
+    running, so ``QThreadPool.waitForDone`` would be wrong here.
+    """
+    from PySide6.QtCore import QCoreApplication
+
     deadline = time.monotonic() + timeout_ms / 1000
     while worker in GeneratorWorker._worker_set and time.monotonic() < deadline:
-        # The worker removes itself from the set via a queued signal: let it be delivered.
-        from PySide6.QtCore import QCoreApplication
-
+        # The worker leaves the set through a queued signal: let it be delivered.
         QCoreApplication.processEvents()
         time.sleep(0.002)
-    QThreadPool.globalInstance().waitForDone(max(1, int((deadline - time.monotonic()) * 1000)))
+    return worker not in GeneratorWorker._worker_set
 
 
 def start_generator(func, *args, on_yield=None, on_error=None, on_done=None) -> GeneratorWorker:

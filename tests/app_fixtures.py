@@ -83,7 +83,13 @@ def open_sample(qtbot, win, timeout=60_000) -> None:
     """Drop the sample clip and wait until its landmarks are analysed and a preview shows."""
     drop_file(qtbot, win, SAMPLE)
     assert win.project.info is not None, win.messages
-    qtbot.waitUntil(lambda: bool(win.project.analysed.all()), timeout=timeout)
+
+    def analysed():
+        assert win.project.analysed.all(), (
+            f"{win.project.analysed.sum()} frames analysed; messages {win.messages}"
+        )
+
+    qtbot.waitUntil(analysed, timeout=timeout)
     qtbot.waitUntil(lambda: win.session.analysis_worker is None, timeout=timeout)
     wait_preview(qtbot, win)
 

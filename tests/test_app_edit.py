@@ -111,6 +111,7 @@ def test_export_a_short_range(qtbot, window, tmp_path):  # noqa: F811
 
     win = window
     open_sample(qtbot, win)
+    win.project.set_mode_param("c", 2.0, "expression")  # a strong, visible edit
     out = tmp_path / "clip_edited.mp4"
     job = start_export(win, str(out), (10, 22))
     assert job is not None, win.messages
@@ -125,6 +126,10 @@ def test_export_a_short_range(qtbot, window, tmp_path):  # noqa: F811
         frame = reader.frame(5)
     with open_video(str(win.project.info.path)) as src:
         original = src.frame(15)
-    # The exported frame is the edited one: close to the source, but not identical.
-    diff = np.abs(frame.astype(int) - original.astype(int))
-    assert diff.mean() < 20 and (diff > 30).any()
+    # The exported frame is the edited one: the mouth moved, the background did not
+    # (beyond the codec's noise).
+    diff = np.abs(frame.astype(int) - original.astype(int)).sum(axis=2)
+    mouth = win.project.landmarks(15)[48:68]
+    (x0, y0), (x1, y1) = mouth.min(0).astype(int) - 4, mouth.max(0).astype(int) + 4
+    corner = diff[:60, :60].mean()
+    assert diff[y0:y1, x0:x1].mean() > 2 * corner + 3, (diff[y0:y1, x0:x1].mean(), corner)
