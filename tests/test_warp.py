@@ -109,3 +109,22 @@ def test_malformed_input_raises_value_errors(face):
         tssw.Warper(10, 10, method="nope")
     with pytest.raises(ValueError, match="alpha"):
         tssw.Warper(10, 10, alpha=0)
+
+
+def test_step_advances_the_state_like_warp(face):
+    img, pts = face
+    rng = np.random.default_rng(5)
+    seq = [pts + rng.normal(0, 1, pts.shape) for _ in range(4)]
+    a = tssw.Warper(*img.shape[:2])
+    b = tssw.Warper(*img.shape[:2])
+    for q in seq[:3]:
+        p = q.copy()
+        p[48:68, 1] += 4
+        a.warp(img, q, p)
+        b.step(q, p)
+    np.testing.assert_array_equal(a.psi, b.psi)
+    p = seq[3].copy()
+    p[48:68, 1] += 4
+    out_a, field_a = a.warp(img, seq[3], p)
+    out_b, field_b = b.warp(img, seq[3], p)
+    assert np.array_equal(out_a, out_b) and np.array_equal(field_a, field_b)

@@ -198,6 +198,19 @@ class Warper:
         field_roi, roi = self._solve(Q, P, gray=None)
         return self._full_field(field_roi, roi)
 
+    def step(self, Q: np.ndarray, P: np.ndarray, frame: np.ndarray | None = None) -> None:
+        """Advance the state by one frame without evaluating surfaces or warping.
+
+        For warming up a preview from a window of frames before the one shown: the lattice
+        after ``step`` calls equals the one :meth:`warp` would leave. ``frame`` is needed only
+        with motion compensation (the motion is measured from the image).
+        """
+        gray = None
+        if self.motion_compensation and frame is not None:
+            frame = np.asarray(frame)
+            gray = frame if frame.ndim == 2 else cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
+        self._solve(Q, P, gray=gray, surfaces=False)
+
     # -- internals ------------------------------------------------------------------------
     def _full_field(self, field_roi, roi) -> np.ndarray:
         # np.zeros is calloc-backed: untouched pages cost nothing, so a full-frame field is
@@ -208,7 +221,7 @@ class Warper:
             field[:, y0:y1, x0:x1] = field_roi
         return field
 
-    def _solve(self, Q, P, gray):
+    def _solve(self, Q, P, gray, surfaces=True):
         """Fit this frame's displacement; return ``(field_roi (2, h, w), roi)``."""
         t0 = time.perf_counter()
         Q = np.asarray(Q, dtype=float)
@@ -238,7 +251,9 @@ class Warper:
             raise ValueError("no usable point: every target point is outside the frame")
 
         if self.method in ("tssw", "mba"):
-            field_roi, roi = self._solve_lattice(pts, vals, P, z, region, gray)
+            field_roi, roi = self._solve_lattice(pts, vals, P, z, region, gray, surfaces)
+        elif not surfaces:  # per-frame baselines keep no state
+            field_roi, roi = None, None
         else:
             field_roi, roi = self._solve_baseline(pts, vals, P, z, region), region.roi
         self.stats["roi"] = roi
@@ -246,7 +261,7 @@ class Warper:
         self._prev_box = region.face_box
         return field_roi, roi
 
-    def _solve_lattice(self, pts, vals, P, z, region, gray):
+    def _solve_lattice(self, pts, vals, P, z, region, gray, surfaces=True):
         g = self.grid
         if self.method == "mba":
             psi = mba(g, pts, vals, start_level=region.start_level)
@@ -280,6 +295,8 @@ class Warper:
         fit = g.evaluate(psi, P[_inside(P, g.height, g.width)])
         zin = z[_inside(P, g.height, g.width)]
         self.stats["residual_rms"] = float(np.sqrt(np.mean(np.sum((fit - zin) ** 2, axis=1))))
+        if not surfaces:
+            return None, None
         t1 = time.perf_counter()
         # Only where the field reaches 1/64 px: OpenCV's remap quantizes coordinates to
         # 1/32 px, so smaller displacements give the input pixel anyway.
