@@ -11,9 +11,8 @@ failure or a cancel leaves nothing behind.
 
 from __future__ import annotations
 
+import contextlib
 import os
-import queue
-import threading
 import time
 from pathlib import Path
 
@@ -21,6 +20,7 @@ import numpy as np
 
 from tssw.errors import Cancelled, LandmarkError, VideoError
 from tssw.modes import Clip, make_mode, warp_rows
+from tssw.video.transcoder import read_ahead
 from tssw.warp import DEFAULT_BETA, METHODS, Warper
 
 
@@ -109,23 +109,6 @@ def check_output(input_path, output_path) -> str:
     return out
 
 
-def _decode(reader, a, b, q: queue.Queue, stop: threading.Event):
-    try:
-        for item in reader.frames(a, b):
-            while not stop.is_set():
-                try:
-                    q.put(item, timeout=0.1)
-                    break
-                except queue.Full:
-                    continue
-            if stop.is_set():
-                return
-    except BaseException as exc:  # handed to the solving thread
-        q.put(exc)
-        return
-    q.put(None)
-
-
 def render(
     input_path,
     output_path,
@@ -210,21 +193,12 @@ def _loop(reader, writer, mode, clip, a, b, method, alpha, beta, progress, cance
     H, W = clip.size
     warper = Warper(H, W, alpha=alpha, beta=beta, method=method)
     warps = getattr(mode, "warps", True)
-    q: queue.Queue = queue.Queue(maxsize=8)
-    stop = threading.Event()
-    thread = threading.Thread(target=_decode, args=(reader, a, b, q, stop), daemon=True)
-    thread.start()
     times = {"targets": [], "warp": [], "composite": []}
     faces, done, fresh = 0, 0, True
     start = time.perf_counter()
-    try:
-        while True:
-            item = q.get()
-            if item is None:
-                break
-            if isinstance(item, BaseException):
-                raise item
-            t, frame = item
+    # decoding runs ahead on its own thread; closing the generator stops and joins it
+    with contextlib.closing(read_ahead(reader.frames(a, b))) as frames:
+        for t, frame in frames:
             if cancel is not None and cancel.is_set():
                 raise Cancelled("rendering was cancelled; no output was written")
             out = frame
@@ -259,9 +233,6 @@ def _loop(reader, writer, mode, clip, a, b, method, alpha, beta, progress, cance
             done += 1
             if progress is not None:
                 progress(done, b - a)
-    finally:
-        stop.set()
-        thread.join(timeout=5)
     seconds = time.perf_counter() - start
     med = {f"ms_{k}": 1e3 * float(np.median(v)) if v else 0.0 for k, v in times.items()}
     return {"frames": done, "faces": faces, "seconds": seconds,

@@ -80,7 +80,7 @@ def transcode(
         )
         with writer:
             frames = reader.frames(start, stop)
-            source = _threaded(frames) if decode_thread else frames
+            source = read_ahead(frames) if decode_thread else frames
             try:
                 for done, (_, frame) in enumerate(source, 1):
                     if cancel is not None and cancel.is_set():
@@ -97,8 +97,12 @@ def transcode(
         }
 
 
-def _threaded(frames, size: int = 8):
-    """Run the generator ``frames`` on a thread; yield its items through a bounded queue."""
+def read_ahead(frames, size: int = 8):
+    """Run the generator ``frames`` on a thread; yield its items through a bounded queue.
+
+    Decoding then overlaps the consumer's work. An exception in the producer is re-raised
+    in the consumer; closing this generator stops the producer and joins its thread.
+    """
     q: queue.Queue = queue.Queue(maxsize=size)
     stop = threading.Event()
 
