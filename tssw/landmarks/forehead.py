@@ -16,11 +16,16 @@ from the subject's right (image left) to left.
 from __future__ import annotations
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
 
 from tssw.errors import LandmarkError
 from tssw.landmarks.layout import BROW_INNER, BROWS, STABLE, mean_shape68
-from tssw.landmarks.similarity import apply_similarity, compose, fit_similarity, invert
+from tssw.landmarks.similarity import (
+    apply_similarity,
+    compose,
+    fit_similarity,
+    invert,
+    smooth_transforms,
+)
 
 N_FOREHEAD = 7
 
@@ -66,41 +71,6 @@ def place_forehead(points68: np.ndarray, height: float = 0.7) -> np.ndarray:
 
 def _brow_mid(points: np.ndarray) -> np.ndarray:
     return 0.5 * (points[..., BROW_INNER[0], :] + points[..., BROW_INNER[1], :])
-
-
-def _smooth_run(x: np.ndarray, sigma: float) -> np.ndarray:
-    """Gaussian smoothing along axis 0 with point-symmetric padding at both ends.
-
-    Padding by ``2 x[0] - x[i]`` keeps a linear trend linear up to the ends, so a head that
-    is moving when the run starts (or at an anchor) is not pulled back towards standing still.
-    """
-    r = min(int(4 * sigma + 0.5), len(x) - 1)
-    if r < 1:
-        return x.copy()
-    head = 2 * x[0] - x[1 : r + 1][::-1]
-    tail = 2 * x[-1] - x[-r - 1 : -1][::-1]
-    padded = np.concatenate([head, x, tail])
-    return gaussian_filter1d(padded, sigma, axis=0, mode="nearest")[r : r + len(x)]
-
-
-def _smooth_transforms(mats: np.ndarray, ok: np.ndarray, sigma: float) -> np.ndarray:
-    """Gaussian-smooth (T, 2, 3) similarity matrices along time within runs of valid frames.
-
-    A similarity's matrix entries (a, -b, tx; b, a, ty) form a linear space, so a weighted
-    average of similarities is again a similarity: smoothing the entries is safe.
-    """
-    if sigma <= 0:
-        return mats
-    out = mats.copy()
-    idx = np.flatnonzero(ok)
-    if len(idx) == 0:
-        return out
-    # Split into runs of consecutive valid frames so a gap (no face) is never bridged.
-    breaks = np.flatnonzero(np.diff(idx) > 1) + 1
-    for run in np.split(idx, breaks):
-        if len(run) > 1:
-            out[run] = _smooth_run(mats[run], sigma)
-    return out
 
 
 def propagate_forehead(
@@ -154,7 +124,7 @@ def propagate_forehead(
         mats = np.zeros((t_len, 2, 3))
         for t in np.flatnonzero(ok):
             mats[t] = fit_similarity(_MEAN[list(STABLE)], pts[t][list(STABLE)])
-        mats = _smooth_transforms(mats, ok, smooth)
+        mats = smooth_transforms(mats, ok, smooth)
     for k in keys:
         frames = np.flatnonzero((owner == k) & ok)
         f_k = np.asarray(anchors[k], dtype=np.float64).reshape(N_FOREHEAD, 2)

@@ -7,6 +7,7 @@ A similarity is stored as a (2, 3) float matrix ``M`` acting on ``(x, y)`` colum
 from __future__ import annotations
 
 import numpy as np
+from scipy.ndimage import gaussian_filter1d
 
 
 def fit_similarity(src: np.ndarray, dst: np.ndarray, weights=None) -> np.ndarray:
@@ -71,3 +72,42 @@ def invert(m: np.ndarray) -> np.ndarray:
     """The inverse transform."""
     rot = np.linalg.inv(m[:, :2])
     return np.hstack([rot, (-rot @ m[:, 2])[:, None]])
+
+
+def _smooth_run(x: np.ndarray, sigma: float) -> np.ndarray:
+    """Gaussian smoothing along axis 0 with point-symmetric padding at both ends.
+
+    Padding by ``2 x[0] - x[i]`` keeps a linear trend linear up to the ends, so a head that
+    is moving when the run starts (or at an anchor) is not pulled back towards standing still.
+    """
+    r = min(int(4 * sigma + 0.5), len(x) - 1)
+    if r < 1:
+        return x.copy()
+    head = 2 * x[0] - x[1 : r + 1][::-1]
+    tail = 2 * x[-1] - x[-r - 1 : -1][::-1]
+    padded = np.concatenate([head, x, tail])
+    return gaussian_filter1d(padded, sigma, axis=0, mode="nearest")[r : r + len(x)]
+
+
+def smooth_transforms(mats: np.ndarray, ok: np.ndarray, sigma: float = 1.5) -> np.ndarray:
+    """Gaussian-smooth (T, 2, 3) similarity (or affine) matrices along time.
+
+    Used for the forehead points, the makeup template's and the replacement source's
+    alignment. Runs of consecutive valid frames (``ok``) are smoothed separately, with
+    trend-preserving ends (:func:`_smooth_run`).
+
+    A similarity's matrix entries (a, -b, tx; b, a, ty) form a linear space, so a weighted
+    average of similarities is again a similarity: smoothing the entries is safe.
+    """
+    if sigma <= 0:
+        return mats
+    out = mats.copy()
+    idx = np.flatnonzero(ok)
+    if len(idx) == 0:
+        return out
+    # Split into runs of consecutive valid frames so a gap (no face) is never bridged.
+    breaks = np.flatnonzero(np.diff(idx) > 1) + 1
+    for run in np.split(idx, breaks):
+        if len(run) > 1:
+            out[run] = _smooth_run(mats[run], sigma)
+    return out

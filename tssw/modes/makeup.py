@@ -23,9 +23,9 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
 
 from tssw.errors import LandmarkError
+from tssw.landmarks.similarity import smooth_transforms
 from tssw.modes import blending, pose
 from tssw.modes.base import Clip, check_range
 
@@ -69,22 +69,6 @@ def load_template(path, detector=None) -> tuple[np.ndarray, np.ndarray]:
     return image, faces[0].points.astype(np.float64)
 
 
-def smooth_similarities(mats: np.ndarray, ok: np.ndarray, sigma: float = 1.5) -> np.ndarray:
-    """Smooth (T, 2, 3) similarity matrices over time within runs of valid frames."""
-    out = mats.copy()
-    if sigma <= 0:
-        return out
-    idx = np.flatnonzero(ok)
-    if len(idx) == 0:
-        return out
-    # Runs of consecutive valid frames are smoothed separately (a cut or a lost face).
-    breaks = np.flatnonzero(np.diff(idx) > 1) + 1
-    for run in np.split(idx, breaks):
-        if len(run) > 1:
-            out[run] = gaussian_filter1d(mats[run], sigma, axis=0, mode="nearest")
-    return out
-
-
 class MakeupMode:
     """Transfer a template's skin detail and colour onto the face of every frame."""
 
@@ -113,7 +97,7 @@ class MakeupMode:
         mats = np.tile(np.eye(2, 3), (clip.n_frames, 1, 1))
         for t in np.flatnonzero(ok):
             mats[t] = pose.fit_similarity(T[pose.STABLE68], clip.points[t][pose.STABLE68])
-        self.align = smooth_similarities(mats, ok)
+        self.align = smooth_transforms(mats, ok)
 
     def targets(self, t: int, Q: np.ndarray) -> np.ndarray:
         # The template's points go where the frame's are: the frame's points are the targets.

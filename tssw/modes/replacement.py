@@ -20,9 +20,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from tssw.landmarks.similarity import smooth_transforms
 from tssw.modes import blending, pose
 from tssw.modes.base import Clip, check_range
-from tssw.modes.makeup import smooth_similarities
 from tssw.modes.retiming import retime
 
 _INNER = np.arange(17, 68)  # brows, nose, eyes, mouth: taken from the source
@@ -81,7 +81,7 @@ class ReplacementMode:
         for t in np.flatnonzero(ok):
             S = src[self.map[t]]
             mats[t] = pose.fit_affine(S[pose.STABLE68], clip.points[t][pose.STABLE68])
-        self.align = smooth_similarities(mats, ok)
+        self.align = smooth_transforms(mats, ok)
         fh = self.source_seq.forehead
         self.source_forehead = fh if clip.forehead is not None and np.isfinite(fh).any() else None
 
