@@ -9,10 +9,45 @@ from __future__ import annotations
 import numpy as np
 
 from app.engine import make_mode, open_clip, spec_clip
+from tssw.errors import TsswError
 from tssw.modes.base import warp_rows
 
 THUMB_HEIGHT = 44
 CHUNK = 5  # frames per "points" message: fewer signals, still a live timeline
+
+
+def open_for_editing(path: str):
+    """Open ``path`` once, off the GUI thread (the reader decodes the whole stream to index
+    its frames: seconds for a long clip).
+
+    Yields
+    ------
+    ("error", message) : not a usable video (nothing else is yielded).
+    ("opened", ClipInfo, PreviewComputer) : the clip, with the preview worker's reader.
+    """
+    from app.engine import PreviewComputer
+
+    try:
+        reader, info = open_clip(path)
+    except TsswError as exc:
+        yield ("error", str(exc))
+        return
+    if info.frame_count < 1:
+        reader.close()
+        yield ("error", f"{path} has no frames")
+        return
+    yield ("opened", info, PreviewComputer(reader, info))
+
+
+def probe_clip(path: str):
+    """Check that ``path`` is a usable video; yields ("error", message) or ("ok", ClipInfo)."""
+    try:
+        reader, info = open_clip(path)
+    except TsswError as exc:
+        yield ("error", str(exc))
+        return
+    reader.close()
+    yield ("ok", info)
 
 
 def landmark_analysis(path: str, thumb_every: int | None = None):

@@ -92,7 +92,11 @@ def main(argv=None) -> int:
     dog = Watchdog()
     dog.start()
     s = win.session
-    win.open_path(clip)
+    t_open = time.perf_counter()
+    win.open_path(clip)  # opens on a worker: the loop keeps turning meanwhile
+    wait(app, lambda: not s.opening, 300)
+    open_ms = 1e3 * (time.perf_counter() - t_open)
+    stall_opening = dog.worst
     wait(app, lambda: s.analysis_worker is None, 300)
     wait(app, lambda: s.warp_worker is None, 300)
     stall_open = dog.worst
@@ -142,6 +146,8 @@ def main(argv=None) -> int:
         "longest_gui_stall_ms": 1e3 * stall,
         "close_ms": close_ms,
         "longest_gui_stall_during_open_and_analysis_ms": 1e3 * stall_open,
+        "open_ms": open_ms,
+        "longest_gui_stall_during_open_ms": 1e3 * stall_opening,
     }
     print("TSSW Studio responsiveness at 720p (2 shared cores; medians)")
     print(f"  slider -> first preview  {figures['slider_first_preview_ms_median']:7.1f} ms "
@@ -154,6 +160,8 @@ def main(argv=None) -> int:
         f"  longest GUI stall        {figures['longest_gui_stall_ms']:7.1f} ms (target < 100; "
         f"{figures['longest_gui_stall_during_open_and_analysis_ms']:.1f} during open+analysis)"
     )
+    print(f"  opening the clip         {open_ms:7.1f} ms on a worker "
+          f"(longest GUI stall meanwhile {1e3 * stall_opening:.1f} ms)")  # fmt: skip
     print(f"  closing the window       {close_ms:7.1f} ms (stops the workers)")
     return 0
 

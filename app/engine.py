@@ -1,7 +1,7 @@
 """The editor's one door to the engine: open clips, build modes, compute previews.
 
-Everything here runs on worker threads (except :func:`open_clip`, which only probes) and
-uses only ``tssw``'s public API. The preview of frame ``t`` follows the pipeline's per-frame
+Everything here runs on worker threads (opening a clip too: the reader decodes the whole
+stream once to index its frames) and uses only ``tssw``'s public API. The preview of frame ``t`` follows the pipeline's per-frame
 order (``mode.targets`` -> ``mode.source_image`` -> ``Warper`` -> ``mode.composite``), but
 TSSW is warmed up from a short window before ``t`` (MBA at ``t - warmup``, TSSW steps to
 ``t``) instead of from the first frame, so a slider move costs a few solves, not a clip.
@@ -165,10 +165,16 @@ class PreviewResult:
 
 
 class PreviewComputer:
-    """Lives on the preview worker: owns a reader, the prepared mode and warm warper state."""
+    """Lives on the preview worker: owns a reader, the prepared mode and warm warper state.
 
-    def __init__(self, path: str, level: int = 6) -> None:
-        self.reader, self.info = open_clip(path)
+    Parameters
+    ----------
+    reader : the engine's reader of the clip (from :func:`open_clip`; closed by ``close``).
+    info : its ClipInfo.
+    """
+
+    def __init__(self, reader, info: ClipInfo, level: int = 6) -> None:
+        self.reader, self.info = reader, info
         self.level = level
         self._mode = None
         self._mode_key = None

@@ -14,10 +14,9 @@ from PySide6.QtCore import QObject, QThreadPool, QTimer, Signal
 from PySide6.QtGui import QUndoStack
 
 from app import analysis
-from app.engine import FrameRequest, PreviewComputer, PreviewSpec, open_clip, snapshot_points
+from app.engine import FrameRequest, PreviewSpec, snapshot_points
 from app.project import Project
 from app.workers import PreviewService, start_generator, wait_for
-from tssw.errors import TsswError
 
 
 class Session(QObject):
@@ -55,6 +54,10 @@ class Session(QObject):
         self.warmup = 8
         self.analysis_worker = None
         self.warp_worker = None
+        self.open_worker = None
+        self.source_worker = None
+        self._open_serial = 0
+        self._open_request: tuple = ("", False, None)
         self.original: np.ndarray | None = None
         self.result = None  # the PreviewResult on screen
         self._spec_cache: tuple[int, tuple, PreviewSpec] | None = None
@@ -69,33 +72,99 @@ class Session(QObject):
         self._warp_timer.timeout.connect(self.start_warp_analysis)
 
     # ---- clips -------------------------------------------------------------------------
-    def open(self, path: str, analyse: bool = True) -> bool:
-        """Open a clip; on failure the project is untouched and a message says why."""
-        try:
-            reader, info = open_clip(path)
-            reader.close()
-            if info.frame_count < 1:
-                raise TsswError(f"{path} has no frames")
-            computer = PreviewComputer(path)
-        except TsswError as exc:
-            self.message.emit("Cannot open this file", str(exc))
-            return False
+    def open(self, path: str, analyse: bool = True, then=None) -> None:
+        """Open a clip in the background; the current project is untouched until it is
+        ready. Emits ``open_started(path)`` now and ``opened(path, ok)`` when done; on
+        failure a message says why. ``then()`` runs once the new clip is in the project,
+        before the analysis starts (opening a project applies its file there). A newer
+        ``open`` abandons an older one still running."""
+        self._abandon_open()
+        self._open_serial += 1
+        serial, path = self._open_serial, str(path)
+        self._open_request = (path, analyse, then)
+        self.open_started.emit(path)
+        self.status.emit(f"opening {path}...")
+        self.open_worker = start_generator(
+            analysis.open_for_editing,
+            path,
+            on_yield=lambda item: self._on_open_item(serial, item),
+            on_error=lambda exc: self._open_failed(serial, f"{type(exc).__name__}: {exc}"),
+            on_done=lambda: self._open_done(serial),
+        )
+
+    open_started = Signal(str)
+    opened = Signal(str, bool)
+
+    @property
+    def opening(self) -> bool:
+        return self.open_worker is not None
+
+    def _abandon_open(self) -> None:
+        # The index build cannot be interrupted: let it finish, its result is dropped
+        # (and its reader closed) by the serial check in _on_open_item.
+        self._open_serial += 1
+        self.open_worker = None
+
+    def _on_open_item(self, serial: int, item) -> None:
+        if serial != self._open_serial:
+            if item[0] == "opened":
+                item[2].close()
+            return
+        if item[0] == "error":
+            self._open_failed(serial, item[1])
+            return
+        _, info, computer = item
+        path, analyse, then = self._open_request
         self.stop_workers()
         self.undo.clear()
         self.original, self.result = None, None
         self.project.set_clip(info)
         self.preview.start(computer)
         self.request()
+        if then is not None:
+            then()
         if analyse:
             self.start_analysis()
-        return True
+        self.opened.emit(path, True)
+
+    def _open_failed(self, serial: int, text: str) -> None:
+        if serial == self._open_serial:
+            self.message.emit("Cannot open this file", text)
+            self.opened.emit(self._open_request[0], False)
+
+    def _open_done(self, serial: int) -> None:
+        if serial == self._open_serial:
+            self.open_worker = None
+
+    def use_source(self, path: str) -> None:
+        """Make ``path`` the replacement mode's source clip once a worker has checked that
+        it is a usable video (a message says why not; the project is then untouched)."""
+        path = str(path)
+
+        def checked(item) -> None:
+            if item[0] == "error":
+                self.message.emit("Cannot use this clip as the source", item[1])
+            else:
+                self.project.set_mode_param("source", path, "replacement")
+
+        self.source_worker = start_generator(
+            analysis.probe_clip,
+            path,
+            on_yield=checked,
+            on_error=lambda exc: self.message.emit("Cannot use this clip", str(exc)),
+            on_done=lambda: setattr(self, "source_worker", None),
+        )
 
     def close(self) -> None:
+        worker = self.open_worker
+        self._abandon_open()
+        if worker is not None:
+            wait_for(worker, 30_000)
         self.stop_workers()
 
     def stop_workers(self) -> None:
         self._warp_timer.stop()
-        for name in ("analysis_worker", "warp_worker"):
+        for name in ("analysis_worker", "warp_worker", "source_worker"):
             worker = getattr(self, name)
             if worker is not None:
                 worker.quit()
@@ -105,7 +174,8 @@ class Session(QObject):
 
     @property
     def busy(self) -> bool:
-        return self.analysis_worker is not None or self.warp_worker is not None
+        return any(w is not None for w in (self.analysis_worker, self.warp_worker,
+                                           self.open_worker))  # fmt: skip
 
     # ---- landmark analysis ---------------------------------------------------------------
     def start_analysis(self) -> None:

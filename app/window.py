@@ -9,7 +9,6 @@ import numpy as np
 from PySide6.QtCore import QByteArray, Qt, QTimer
 from PySide6.QtWidgets import (
     QDockWidget,
-    QFileDialog,
     QLabel,
     QMainWindow,
     QMessageBox,
@@ -19,7 +18,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from app import actions, files, project_io, undo
+from app import actions, files, undo
 from app.curves import ClipCurves
 from app.panels.editing import EditingPanel
 from app.panels.modes import ModePanel
@@ -29,13 +28,12 @@ from app.session import Session
 from app.surfaces import SurfacePlots
 from app.timeline import Timeline
 from app.viewer import FrameViewer
-from tssw.errors import TsswError
+from app.window_files import IMAGE_EXT, VIDEO_EXT, FileActions
 
-VIDEO_EXT = (".mp4", ".mov", ".avi", ".mpg", ".mpeg", ".mkv", ".wmv", ".m4v", ".webm")
-IMAGE_EXT = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
+__all__ = ["IMAGE_EXT", "VIDEO_EXT", "MainWindow"]
 
 
-class MainWindow(QMainWindow):
+class MainWindow(FileActions, QMainWindow):
     """TSSW Studio's window. ``quiet=True`` collects messages in ``self.messages`` instead
     of showing modal boxes (for tests and scripted runs)."""
 
@@ -62,6 +60,7 @@ class MainWindow(QMainWindow):
         self.actions = actions.install(self)
         self._status_bar()
         self._wire()
+        self._wire_files()
         self.autosave_timer = QTimer(self, interval=60_000)
         self.autosave_timer.timeout.connect(lambda: files.autosave(self.project))
         self.autosave_timer.start()
@@ -358,135 +357,6 @@ class MainWindow(QMainWindow):
 
     def zoom_out(self) -> None:
         self.viewer.zoom(0.8)
-
-    # ---- files, drag and drop ------------------------------------------------------------
-    def open_path(self, path: str) -> bool:
-        if path.endswith(".json"):
-            return self.open_project(path)
-        ok = self.session.open(path)
-        if ok:
-            files.add_recent(path)
-            self._refresh_recent()
-        return ok
-
-    def handle_drop(self, path: str) -> bool:
-        """A dropped file: a video opens (or becomes the replacement source), a photo in
-        makeup mode becomes the template; anything else gets a message, nothing changes."""
-        ext = os.path.splitext(path)[1].lower()
-        mode = self.project.mode
-        if ext in IMAGE_EXT:
-            if mode == "makeup":
-                self.project.set_mode_param("template", path, "makeup")
-                return True
-            self.notify("Cannot use this photo",
-                        f"{os.path.basename(path)} is a photo: switch to makeup mode to use "
-                        "it as the template (the editor opens videos)")  # fmt: skip
-            return False
-        if ext == ".json":
-            return self.open_project(path)
-        if mode == "replacement" and self.project.info is not None:
-            try:
-                from app.engine import open_clip
-
-                open_clip(path)[0].close()
-            except TsswError as exc:
-                self.notify("Cannot use this clip as the source", str(exc))
-                return False
-            self.project.set_mode_param("source", path, "replacement")
-            return True
-        return self.open_path(path)
-
-    def dragEnterEvent(self, event) -> None:  # noqa: N802
-        if event.mimeData().hasUrls():
-            event.acceptProposedAction()
-
-    def dropEvent(self, event) -> None:  # noqa: N802
-        urls = [u.toLocalFile() for u in event.mimeData().urls() if u.isLocalFile()]
-        if urls:
-            event.acceptProposedAction()
-            self.handle_drop(urls[0])
-
-    def open_dialog(self) -> None:
-        exts = " ".join(f"*{e}" for e in VIDEO_EXT)
-        path, _ = QFileDialog.getOpenFileName(self, "Open video", "", f"Videos ({exts})")
-        if path:
-            self.open_path(path)
-
-    def open_project_dialog(self) -> None:
-        path, _ = QFileDialog.getOpenFileName(self, "Open project", "", "Projects (*.json)")
-        if path:
-            self.open_project(path)
-
-    def open_project(self, path: str) -> bool:
-        try:
-            data = project_io.read(path)
-        except TsswError as exc:
-            self.notify("Cannot open the project", str(exc))
-            return False
-        if not self.session.open(data["clip"]["path"], analyse=False):
-            return False
-        try:
-            project_io.apply(self.project, data)
-        except TsswError as exc:
-            self.notify("Cannot open the project", str(exc))
-            self.session.start_analysis()
-            return False
-        self.project.path = path
-        if not self.project.analysed.all():
-            self.session.start_analysis()
-        files.add_recent(path)
-        self._refresh_recent()
-        return True
-
-    def save_project(self) -> bool:
-        if self.project.path is None:
-            return self.save_project_as()
-        return self._save(self.project.path)
-
-    def save_project_as(self) -> bool:
-        path, _ = QFileDialog.getSaveFileName(self, "Save project", "", "Projects (*.json)")
-        return bool(path) and self._save(path)
-
-    def _save(self, path: str) -> bool:
-        try:
-            project_io.save(self.project, path)
-        except (TsswError, OSError) as exc:
-            self.notify("Cannot save the project", str(exc))
-            return False
-        self.project.path, self.project.dirty = path, False
-        files.add_recent(path)
-        self._refresh_recent()
-        return True
-
-    def export_dialog(self) -> None:
-        from app.export import export_dialog
-
-        export_dialog(self)
-
-    def export_landmarks_dialog(self) -> None:
-        from app.export import export_landmarks_dialog
-
-        export_landmarks_dialog(self)
-
-    def _refresh_recent(self) -> None:
-        self.recent_menu.clear()
-        for path in files.recent_files():
-            act = self.recent_menu.addAction(os.path.basename(path))
-            act.setToolTip(path)
-            act.triggered.connect(lambda _=False, p=path: self.open_path(p))
-
-    def offer_recovery(self) -> None:
-        path = files.pending_recovery()
-        if path is None or self.quiet:
-            return
-        answer = QMessageBox.question(
-            self, "Recover", "TSSW Studio did not exit cleanly. Recover the autosaved project?"
-        )
-        if answer == QMessageBox.StandardButton.Yes:
-            self.open_project(path)
-            self.project.path = None  # never overwrite the recovery file by Save
-        else:
-            files.clear_autosave()
 
     # ---- lifetime ----------------------------------------------------------------------
     def _restore_layout(self) -> None:

@@ -49,27 +49,30 @@ class LatestSlot:
 def _preview_loop(slot: LatestSlot, computer):
     """Worker body: fetch the frame and yield it, then the preview stages of
     ``computer.plan`` (fast, then full warm-up), each skipped when a newer request came."""
-    while True:
-        request, serial = slot.take()
-        if request is _SHUTDOWN:
-            return
-        try:
-            frame = computer.frame(request)
-        except TsswError as exc:
-            yield ("error", request, str(exc))
-            continue
-        yield ("frame", request, frame)
-        if request.preview is None:
-            continue
-        for warmup in computer.plan(request):
-            if slot.newer_than(serial):
-                break  # a newer request supersedes this preview: skip the work
+    try:
+        while True:
+            request, serial = slot.take()
+            if request is _SHUTDOWN:
+                return
             try:
-                result = computer.preview(request, warmup)
-            except (TsswError, ValueError, OSError) as exc:
+                frame = computer.frame(request)
+            except TsswError as exc:
                 yield ("error", request, str(exc))
-                break
-            yield ("preview", request, result)
+                continue
+            yield ("frame", request, frame)
+            if request.preview is None:
+                continue
+            for warmup in computer.plan(request):
+                if slot.newer_than(serial):
+                    break  # a newer request supersedes this preview: skip the work
+                try:
+                    result = computer.preview(request, warmup)
+                except (TsswError, ValueError, OSError) as exc:
+                    yield ("error", request, str(exc))
+                    break
+                yield ("preview", request, result)
+    finally:
+        computer.close()  # the worker owns the computer's reader
 
 
 class PreviewService(QObject):

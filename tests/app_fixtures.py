@@ -79,9 +79,15 @@ def drop_file(qtbot, win, path) -> None:
     QApplication.sendEvent(win, drop)
 
 
+def wait_open(qtbot, win, timeout=30_000) -> None:
+    """Wait until the clip being opened (on a worker) is in the project or was refused."""
+    qtbot.waitUntil(lambda: not win.session.opening, timeout=timeout)
+
+
 def open_sample(qtbot, win, timeout=60_000) -> None:
     """Drop the sample clip and wait until its landmarks are analysed and a preview shows."""
     drop_file(qtbot, win, SAMPLE)
+    wait_open(qtbot, win)
     assert win.project.info is not None, win.messages
 
     def analysed():

@@ -11,6 +11,7 @@ from tests.app_fixtures import (  # noqa: E402, F401
     isolated_settings,
     no_dangling_threads,
     open_sample,
+    wait_open,
     wait_preview,
     window,
 )
@@ -90,8 +91,10 @@ def test_save_and_reload_project(qtbot, window, tmp_path):  # noqa: F811
     assert win._save(str(path))
     # A fresh project state: open the clip again, then the project file.
     win.session.open(str(p.info.path), analyse=False)
+    wait_open(qtbot, win)
     assert not p.landmark_edits and p.mode == "beauty"  # the mode is a setting, edits are not
     assert win.open_project(str(path)), win.messages
+    wait_open(qtbot, win)
     assert p.mode == "beauty" and p.beta == 5.0 and (p.in_point, p.out_point) == (5, 40)
     np.testing.assert_allclose(p.landmarks(33), moved, atol=1e-3)
     assert p.analysed.all() and p.current_frame == 33

@@ -75,7 +75,10 @@ def test_every_mode_previews(qtbot, window, tmp_path):  # noqa: F811
     source = tmp_path / "source.mpg"
     shutil.copy(SAMPLE, source)
     drop_file(qtbot, win, source)
-    assert win.project.mode_params["replacement"]["source"] == str(source)
+    # The source is checked on a worker before it is used.
+    qtbot.waitUntil(
+        lambda: win.project.mode_params["replacement"]["source"] == str(source), timeout=30_000
+    )
     assert win.project.info.path == str(SAMPLE), "the open clip did not change"
     results["replacement"] = wait_preview(qtbot, win, timeout=60_000).edited
     assert not win.messages, win.messages

@@ -11,6 +11,7 @@ from tests.app_fixtures import (  # noqa: E402, F401
     isolated_settings,
     no_dangling_threads,
     open_sample,
+    wait_open,
     wait_preview,
     window,
 )
@@ -59,6 +60,9 @@ def test_bad_drops_leave_the_project_untouched(qtbot, window, tmp_path):  # noqa
     text = tmp_path / "notes.mp4"
     text.write_text("this is not a video")
     drop_file(qtbot, win, text)
+    assert win.session.opening, "the file is opened on a worker, not on the GUI thread"
+    assert win.project.info == before[0], "the project is untouched while it opens"
+    wait_open(qtbot, win)
     photo = tmp_path / "face.png"
     import cv2
 
