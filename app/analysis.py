@@ -23,7 +23,9 @@ def open_for_editing(path: str):
     Yields
     ------
     ("error", message) : not a usable video (nothing else is yielded).
-    ("opened", ClipInfo, PreviewComputer) : the clip, with the preview worker's reader.
+    ("opened", ClipInfo, PreviewComputer, reader) : the clip, the preview worker's
+        computer and a second reader for the frame worker (the frame index is cached by
+        the engine, so the second reader costs a container open, not a decode).
     """
     from app.engine import PreviewComputer
 
@@ -36,7 +38,13 @@ def open_for_editing(path: str):
         reader.close()
         yield ("error", f"{path} has no frames")
         return
-    yield ("opened", info, PreviewComputer(reader, info))
+    try:
+        frames, _ = open_clip(path)
+    except TsswError as exc:
+        reader.close()
+        yield ("error", str(exc))
+        return
+    yield ("opened", info, PreviewComputer(reader, info), frames)
 
 
 def probe_clip(path: str):

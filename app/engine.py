@@ -175,6 +175,8 @@ class PreviewComputer:
 
     def __init__(self, reader, info: ClipInfo, level: int = 6) -> None:
         self.reader, self.info = reader, info
+        # Set by the preview service: frames the frame worker decodes (see SharedFrames).
+        self.shared_frames = None
         self.level = level
         self._mode = None
         self._mode_key = None
@@ -191,8 +193,13 @@ class PreviewComputer:
     def close(self) -> None:
         self.reader.close()
 
-    def frame(self, request: FrameRequest) -> np.ndarray:
-        return self.reader.frame(request.t)
+    def frame(self, t: int) -> np.ndarray:
+        """Frame ``t``: from the frame worker when it has (or is decoding) it, else read."""
+        if self.shared_frames is not None:
+            frame = self.shared_frames.get(t)
+            if frame is not None:
+                return frame
+        return self.reader.frame(t)
 
     # ---- preview -----------------------------------------------------------------------
     def _prepare(self, spec: PreviewSpec):
@@ -265,7 +272,7 @@ class PreviewComputer:
         t0 = time.perf_counter()
         spec, t = request.preview, request.t
         warmup = spec.warmup if warmup is None else warmup
-        frame = self.reader.frame(t)
+        frame = self.frame(t)
         mode, clip = self._prepare(spec)
         has_face = clip.has_face()
         if not has_face[t]:

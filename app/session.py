@@ -40,9 +40,9 @@ class Session(QObject):
     def __init__(self, project: Project | None = None, parent: QObject | None = None) -> None:
         super().__init__(parent)
         pool = QThreadPool.globalInstance()
-        # The preview worker holds one pool thread for the session's life; analyses and
-        # exports need their own, whatever the core count.
-        pool.setMaxThreadCount(max(pool.maxThreadCount(), 4))
+        # The frame and preview workers hold two pool threads for the session's life;
+        # analyses, opening and exports need their own, whatever the core count.
+        pool.setMaxThreadCount(max(pool.maxThreadCount(), 6))
         self.project = project or Project(self)
         self.undo = QUndoStack(self)
         self.preview = PreviewService(self)
@@ -59,6 +59,7 @@ class Session(QObject):
         self._open_serial = 0
         self._open_request: tuple = ("", False, None)
         self.original: np.ndarray | None = None
+        self.original_t = -1  # the frame ``original`` shows
         self.result = None  # the PreviewResult on screen
         self._spec_cache: tuple[int, tuple, PreviewSpec] | None = None
         self.last_latency_ms = {"frame": np.nan, "preview": np.nan, "preview_full": np.nan}
@@ -109,17 +110,18 @@ class Session(QObject):
         if serial != self._open_serial:
             if item[0] == "opened":
                 item[2].close()
+                item[3].close()
             return
         if item[0] == "error":
             self._open_failed(serial, item[1])
             return
-        _, info, computer = item
+        _, info, computer, frames = item
         path, analyse, then = self._open_request
         self.stop_workers()
         self.undo.clear()
-        self.original, self.result = None, None
+        self.original, self.original_t, self.result = None, -1, None
         self.project.set_clip(info)
-        self.preview.start(computer)
+        self.preview.start(computer, frames)
         self.request()
         if then is not None:
             then()
@@ -282,7 +284,7 @@ class Session(QObject):
         if request.t != self.project.current_frame:
             return  # the user has moved on
         self.last_latency_ms["frame"] = 1e3 * (time.perf_counter() - request.issued)
-        self.original = frame
+        self.original, self.original_t = frame, request.t
         keep = self.result is not None and self.result.t == request.t
         self.frame_shown.emit(request.t, frame, self.result.edited if keep else None)
 

@@ -164,7 +164,8 @@ class MainWindow(FileActions, QMainWindow):
 
     def _show_preview(self, request, result) -> None:
         original = self.session.original
-        if original is None or original.shape != result.edited.shape:
+        if original is None or self.session.original_t != result.t:
+            # The frame worker has not delivered this frame yet (it runs on its own).
             original = result.edited
         left = result.mba if result.mba is not None else original
         self.viewer.set_frames(left, result.edited)

@@ -1,4 +1,4 @@
-"""Background work: preview (newest request wins), landmark analysis, warp analysis, export.
+"""Background work: frames and previews (newest request wins), analyses, export.
 
 The pattern (napari's layer slicer): the GUI thread snapshots a request, one worker computes
 it, stale requests are dropped, and the newest result is applied back on the GUI thread
@@ -46,20 +46,66 @@ class LatestSlot:
             return self.serial > serial
 
 
+class SharedFrames:
+    """The frame worker's newest frames, for the preview worker: the preview of frame ``t``
+    waits for the frame being decoded instead of decoding it a second time (on a long GOP
+    a random frame can cost 100 ms of decoding, and both workers share two cores)."""
+
+    def __init__(self, keep: int = 4) -> None:
+        self._cond = threading.Condition()
+        self._frames: dict[int, object] = {}
+        self._pending = -1
+        self._keep = keep
+
+    def decoding(self, t: int) -> None:
+        with self._cond:
+            self._pending = t
+
+    def publish(self, t: int, frame) -> None:
+        with self._cond:
+            self._frames[t] = frame
+            while len(self._frames) > self._keep:
+                del self._frames[next(iter(self._frames))]
+            if self._pending == t:
+                self._pending = -1
+            self._cond.notify_all()
+
+    def get(self, t: int, timeout: float = 1.0):
+        """Frame ``t`` if the frame worker has it or is decoding it (waits), else None."""
+        with self._cond:
+            self._cond.wait_for(lambda: t in self._frames or self._pending != t, timeout)
+            return self._frames.get(t)
+
+
+def _frame_loop(slot: LatestSlot, reader, shared: SharedFrames):
+    """Worker body: decode the newest requested frame and yield it. Its own reader and
+    thread, so a scrub never waits behind a preview being computed."""
+    try:
+        while True:
+            request, _ = slot.take()
+            if request is _SHUTDOWN:
+                return
+            shared.decoding(request.t)
+            try:
+                frame = reader.frame(request.t)
+            except (TsswError, IndexError) as exc:
+                shared.publish(-1, None)  # nothing to wait for
+                yield ("error", request, str(exc))
+                continue
+            shared.publish(request.t, frame)
+            yield ("frame", request, frame)
+    finally:
+        reader.close()  # the worker owns its reader
+
+
 def _preview_loop(slot: LatestSlot, computer):
-    """Worker body: fetch the frame and yield it, then the preview stages of
-    ``computer.plan`` (fast, then full warm-up), each skipped when a newer request came."""
+    """Worker body: the preview stages of ``computer.plan`` (fast, then full warm-up) for
+    the newest request, each skipped when a newer request came."""
     try:
         while True:
             request, serial = slot.take()
             if request is _SHUTDOWN:
                 return
-            try:
-                frame = computer.frame(request)
-            except TsswError as exc:
-                yield ("error", request, str(exc))
-                continue
-            yield ("frame", request, frame)
             if request.preview is None:
                 continue
             for warmup in computer.plan(request):
@@ -76,14 +122,16 @@ def _preview_loop(slot: LatestSlot, computer):
 
 
 class PreviewService(QObject):
-    """Owns the preview worker; ``request`` may be called as often as the user moves.
+    """Owns the frame and preview workers; ``request`` may be called as often as the user
+    moves. Each worker has its own reader and mailbox (newest request wins), so the raw
+    frame shows at once and the edited preview follows.
 
     Signals
     -------
     frame_ready(request, frame) : the original frame for ``request.t`` ((H, W, 3) BGR).
     preview_ready(request, result) : the computed preview (see ``app.engine.PreviewResult``).
     failed(str) : an engine error for one request (shown in the status bar).
-    crashed(str) : an unexpected error: the worker stopped (shown in a message box).
+    crashed(str) : an unexpected error: a worker stopped (shown in a message box).
     """
 
     frame_ready = Signal(object, object)
@@ -93,35 +141,44 @@ class PreviewService(QObject):
 
     def __init__(self, parent: QObject | None = None) -> None:
         super().__init__(parent)
-        self._slot: LatestSlot | None = None
-        self._worker: GeneratorWorker | None = None
+        self._slots: list[LatestSlot] = []
+        self._workers: list[GeneratorWorker] = []
 
     @property
     def running(self) -> bool:
-        return self._worker is not None
+        return bool(self._workers)
 
-    def start(self, computer) -> None:
-        """Start a worker that answers requests with ``computer.frame`` / ``.preview``."""
+    def start(self, computer, reader) -> None:
+        """Start the workers: ``reader.frame`` answers frame fetches, ``computer.preview``
+        the previews (the computer has its own reader). Both are closed on ``stop``."""
         self.stop()
-        self._slot = LatestSlot()
-        worker = GeneratorWorker(_preview_loop, self._slot, computer)
-        worker.yielded.connect(self._on_yield)
-        worker.errored.connect(lambda exc: self.crashed.emit(f"{type(exc).__name__}: {exc}"))
-        self._worker = worker
-        worker.start()
+        self._slots = [LatestSlot(), LatestSlot()]
+        self._shared = shared = SharedFrames()
+        computer.shared_frames = shared
+        bodies = ((_frame_loop, reader, shared), (_preview_loop, computer))
+        for slot, (body, *args) in zip(self._slots, bodies, strict=True):
+            worker = GeneratorWorker(body, slot, *args)
+            worker.yielded.connect(self._on_yield)
+            worker.errored.connect(lambda exc: self.crashed.emit(f"{type(exc).__name__}: {exc}"))
+            self._workers.append(worker)
+            worker.start()
 
     def request(self, request) -> None:
-        if self._slot is not None:
-            self._slot.put(request)
+        if self._slots:
+            # Marked before either worker wakes, so the preview waits for this frame.
+            self._shared.decoding(request.t)
+        for slot in self._slots:
+            slot.put(request)
 
     def stop(self, timeout_ms: int = 5000) -> None:
-        """Stop the worker and wait for its thread to finish."""
-        if self._worker is None:
-            return
-        worker, self._worker = self._worker, None
-        worker.yielded.disconnect(self._on_yield)
-        self._slot.put(_SHUTDOWN)
-        wait_for(worker, timeout_ms)
+        """Stop the workers and wait for their threads to finish."""
+        workers, slots = self._workers, self._slots
+        self._workers, self._slots = [], []
+        for worker, slot in zip(workers, slots, strict=True):
+            worker.yielded.disconnect(self._on_yield)
+            slot.put(_SHUTDOWN)
+        for worker in workers:
+            wait_for(worker, timeout_ms)
 
     def _on_yield(self, item) -> None:
         kind, request, payload = item
