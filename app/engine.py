@@ -220,19 +220,28 @@ class PreviewComputer:
         return Warper(self.info.height, self.info.width, self.level, spec.alpha, spec.beta, method)
 
     def _step(self, mode, clip, warper, t: int, frame: np.ndarray | None, final: bool):
-        """One pipeline step on frame ``t``; returns (edited, field, Q, P) or field only."""
+        """One pipeline step on frame ``t``; returns (edited, field, Q, P) when ``final``.
+
+        A warm-up step (not ``final``) only advances the TSSW state (``Warper.step``: no
+        surfaces, no remap, and no decoding where the mode's source points need no pixels).
+        """
         Q = clip.control_points(t)
         P = mode.targets(t, Q)
         rows = warp_rows(len(P))
         warps = getattr(mode, "warps", True)
-        if not final and isinstance(mode, GeometricMode):
-            # Warm-up of a geometric mode needs only the lattice, not the pixels.
-            warper.field(Q[rows], P[rows])
-            return None
-        if not final and not warps:
+        if not final:
+            if not warps:
+                return None
+            S = warmup_source_points(mode, Q, t)
+            if S is None:  # a mode whose source points come with its source pixels
+                S = mode.source_image(t, self.frame(t))[1]
+            try:
+                warper.step(S[rows], P[rows])
+            except ValueError:  # every target outside the frame: the pipeline resets
+                warper.reset()
             return None
         if frame is None:
-            frame = self.reader.frame(t)
+            frame = self.frame(t)
         image, S = mode.source_image(t, frame)
         warped, fld = image, None
         if warps:
@@ -240,9 +249,7 @@ class PreviewComputer:
                 warped, fld = warper.warp(image, S[rows], P[rows])
             except ValueError:  # every target outside the frame: the pipeline leaves it be
                 warper.reset()
-                return (frame, None, Q, P) if final else None
-        if not final:
-            return None
+                return frame, None, Q, P
         return mode.composite(t, frame, warped, Q, P), fld, Q, P
 
     def _continues(self, spec: PreviewSpec, t: int) -> bool:
@@ -308,6 +315,20 @@ class PreviewComputer:
             mba_warper = self._new_warper(spec, "mba")
             mba_img = self._step(mode, clip, mba_warper, t, frame, final=True)[0]
         return PreviewResult(t, edited, mba_img, Q, P, fld, stats, warmup, _ms(t0), reused)
+
+
+def warmup_source_points(mode, Q: np.ndarray, t: int) -> np.ndarray | None:
+    """The points a warm-up step warps from, without any pixels: the frame's own points
+    for a geometric mode, the aligned template's for makeup; None when only
+    ``mode.source_image`` knows them (replacement reads the source clip's frame)."""
+    if isinstance(mode, GeometricMode):
+        return Q
+    from tssw.modes import pose
+    from tssw.modes.makeup import MakeupMode
+
+    if isinstance(mode, MakeupMode) and getattr(mode, "template_points", None) is not None:
+        return pose.apply(mode.align[t], mode.template_points)
+    return None
 
 
 def _ema(old: float, new: float, k: float = 0.3) -> float:
