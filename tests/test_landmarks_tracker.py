@@ -119,3 +119,28 @@ def test_one_euro_reduces_jitter_of_a_still_noisy_point_set():
     assert np.isnan(f(gap)[0]).all()
     moved = truth + 50
     assert np.abs(f(moved)[0] - moved[0]).max() < 1e-9
+
+
+def test_follow_carries_a_correction_forward_and_stops_when_the_fit_fails(detector):
+    frames = list(sample_frames()[:12])
+    tracked = list(FaceTracker(detector).track(frames))
+    # A hand correction on frame 2: the chin (points 6..10) moved 5 px down.
+    corrected = tracked[2].points.copy()
+    corrected[6:11, 1] += 5
+    tracker = FaceTracker(detector)
+    out = list(tracker.follow(frames[2:], corrected))
+    assert [r.index for r in out] == list(range(1, 10))
+    assert all(np.isfinite(r.points).all() and r.confidence > 0.5 for r in out)
+    # The correction is carried forward: the chin sits about 5 px below the tracker's...
+    for r in out:
+        d = r.points - tracked[2 + r.index].points
+        assert 3.5 < d[6:11, 1].mean() < 6.5, (r.index, d[6:11])
+        # ...and the rest of the face follows the tracker (to a pixel or so).
+        assert np.abs(np.delete(d, range(6, 11), 0)).mean() < 1.0
+    # Frames where the face is gone end the re-tracking there.
+    blank = frames[2:6] + [np.zeros_like(frames[0])] + frames[7:]
+    cut = list(tracker.follow(blank, corrected))
+    assert [r.index for r in cut] == [1, 2, 3]
+    with pytest.raises(ValueError):
+        list(tracker.follow(frames[:2], np.full((68, 2), np.nan)))
+    assert list(tracker.follow([], corrected)) == []

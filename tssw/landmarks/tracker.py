@@ -27,6 +27,7 @@ from tssw.landmarks import confidence as conf
 from tssw.landmarks.detector import DlibDetector, box_iou, to_gray
 from tssw.landmarks.filters import OneEuroFilter
 from tssw.landmarks.layout import STABLE
+from tssw.landmarks.similarity import fit_similarity
 
 NAN68 = np.full((68, 2), np.nan)
 NAN68.setflags(write=False)
@@ -249,6 +250,27 @@ class FaceTracker:
             if progress is not None:
                 progress(index + 1, total)
 
+    def follow(self, frames, points, progress=None, cancel=None, total=None):
+        """Re-track forward from hand-corrected points: the editor's landmark drag.
+
+        Parameters
+        ----------
+        frames : iterable of (H, W, 3) uint8 BGR frames ``k, k+1, ...``: the first is the
+            corrected frame (used only to place the predictor's box), the rest are followed.
+            Stop the iterable at the next hand-corrected frame.
+        points : (68, 2) float, the corrected ``(x, y)`` landmarks of frame ``k``.
+        progress, cancel, total : as for :meth:`track`.
+
+        Yields
+        ------
+        TrackResult for frames ``k+1, k+2, ...`` (``index`` counts from the corrected
+        frame: 1 is ``k+1``), each fitted from the previous one's points; it stops at the
+        first frame whose fit falls below ``min_confidence`` (that frame is not yielded:
+        it keeps its own landmarks). No detector runs after the first frame, so the
+        correction carries forward instead of being replaced by a fresh detection.
+        """
+        return follow_from(self, frames, points, progress, cancel, total)
+
     def _result(self, index: int, live: list[_Track]) -> TrackResult:
         self.stats["frames"] += 1
         faces = {t.id: t.points.copy() for t in live}
@@ -262,3 +284,59 @@ class FaceTracker:
         if self.filter is not None:
             pts = self.filter(pts)
         return TrackResult(index, pts, chosen.confidence, chosen.id, chosen.detected, faces)
+
+
+def follow_from(
+    tracker: FaceTracker,
+    frames: Iterable[np.ndarray],
+    points: np.ndarray,
+    progress: Callable[[int, int | None], None] | None = None,
+    cancel=None,
+    total: int | None = None,
+) -> Iterator[TrackResult]:
+    """Re-track forward from hand-corrected points (see :meth:`FaceTracker.follow`)."""
+    frames = iter(frames)
+    first = next(frames, None)
+    if first is None:
+        return
+    pts = np.asarray(points, dtype=np.float64)
+    if pts.shape != (68, 2) or not np.isfinite(pts).all():
+        raise ValueError(f"points must be a finite (68, 2) array, got shape {pts.shape}")
+    gray = to_gray(first)
+    c, r = _anchor(pts)
+    # The box the predictor expects, tied to the STABLE points: from the detection that
+    # matches the corrected face on its own frame, else the typical detector box.
+    box_rel = _TYPICAL_BOX_REL
+    for face in tracker.detector.detect(gray)[: tracker.max_faces]:
+        fc, fr = _anchor(face.points)
+        if np.linalg.norm(fc - c) < 0.5 * r and 0.7 < fr / r < 1.4:
+            box_rel = (np.asarray(face.bbox, dtype=np.float64) - np.r_[fc, fc]) / fr
+            break
+    tr = _Track.__new__(_Track)
+    tr.id, tr.box_rel, tr.points, tr.confidence = tracker.track_id, box_rel, pts, 1.0
+    tr.center, tr.detected, tr.last_box = c, False, None
+    # dlib's predictor fits from the box alone, not from a starting shape, so a correction
+    # cannot be fed in: it is carried as the offset from the predictor's own fit on frame
+    # k, turned and scaled with the head (the similarity from that fit to each later fit).
+    tracker._follow(gray, tr)
+    base = tr.points.copy()
+    offset = pts - base
+    tr.points = pts
+    for index, frame in enumerate(frames, start=1):
+        if cancel is not None and cancel.is_set():
+            raise Cancelled("landmark re-tracking was cancelled")
+        tracker._follow(to_gray(frame), tr)
+        if tr.confidence < tracker.min_confidence:
+            return  # the fit degraded: the frames from here keep their own landmarks
+        fit = tr.points.copy()
+        m = fit_similarity(base, fit)
+        tr.points = fit + offset @ m[:, :2].T
+        out = tr.points.copy()
+        yield TrackResult(index, out, tr.confidence, tr.id, False, {tr.id: out})
+        if progress is not None:
+            progress(index, total)
+
+
+# The detector's box relative to the STABLE anchor (centre, RMS radius), measured on the
+# bundled sample's frontal face: used when no detection matches the corrected face.
+_TYPICAL_BOX_REL = np.array([-2.5, -2.1, 2.45, 2.9])
