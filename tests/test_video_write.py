@@ -142,3 +142,20 @@ def test_transcode_full_clip_threaded_or_not(tmp_path, threaded):
     with open_video(out) as r, open_video(src) as s:
         assert r.info.frame_count == 40 and not r.info.has_audio
         assert np.abs(r.frame(39).astype(int) - s.frame(39)).mean() < 4
+
+
+def test_writer_puts_a_keyframe_at_least_every_keyframe_seconds(tmp_path):
+    import av
+    import numpy as np
+
+    from tssw.video import VideoWriter
+
+    out = tmp_path / "gop.mp4"
+    rng = np.random.default_rng(0)
+    with VideoWriter(out, 64, 48, 25, keyframe_seconds=1.0, preset="ultrafast") as w:
+        for _ in range(100):
+            w.write(rng.integers(0, 255, (48, 64, 3), dtype=np.uint8))
+    with av.open(str(out)) as c:
+        keys = [i for i, p in enumerate(c.demux(c.streams.video[0])) if p.is_keyframe]
+    assert keys[0] == 0 and len(keys) >= 4
+    assert max(b - a for a, b in zip(keys, keys[1:], strict=False)) <= 25

@@ -64,6 +64,10 @@ class VideoWriter:
         Encode on a worker thread (bounded queue of ``queue_size`` frames).
     input_path : str, optional
         The video being edited: writing over it is refused, like ``audio_source``.
+    keyframe_seconds : float
+        At most this many seconds between keyframes (x264's default is 250 frames), so an
+        edited clip reopened in the editor scrubs fast: a random frame decodes from the
+        keyframe before it.
     """
 
     def __init__(
@@ -81,8 +85,10 @@ class VideoWriter:
         threaded: bool = True,
         queue_size: int = 8,
         input_path=None,
+        keyframe_seconds: float = 2.0,
     ):
         self.path = os.path.abspath(str(path))
+        self.keyframe_seconds = float(keyframe_seconds)
         self.width, self.height = int(width), int(height)
         if self.width <= 0 or self.height <= 0:
             raise ValueError(f"frame size must be positive, got {width}x{height}")
@@ -148,8 +154,10 @@ class VideoWriter:
                 stream.codec_context.time_base = 1 / self.fps
             else:
                 stream.codec_context.time_base = Fraction(1, 90000)
+            gop = max(1, round(float(self.fps) * self.keyframe_seconds))
+            stream.codec_context.gop_size = gop
             if name == "libx264":
-                stream.options = {"crf": str(crf), "preset": preset}
+                stream.options = {"crf": str(crf), "preset": preset, "keyint": str(gop)}
             self.encoder = name
             return stream
         raise VideoError(f"no H.264 encoder is available in this FFmpeg build ({last_error})")
