@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from app.detector import shared_detector
 from app.engine import make_mode, open_clip, spec_clip
 from tssw.errors import TsswError
 from tssw.modes.base import warp_rows
@@ -75,7 +76,7 @@ def landmark_analysis(path: str, thumb_every: int | None = None):
     n = info.frame_count
     every = thumb_every or max(1, n // 60)
     scale = THUMB_HEIGHT / info.height
-    tracker = FaceTracker(fps=float(info.fps))
+    tracker = FaceTracker(shared_detector(), fps=float(info.fps))
     thumbs: list = []
 
     def frames():
@@ -101,6 +102,36 @@ def landmark_analysis(path: str, thumb_every: int | None = None):
         if pts:
             yield ("points", start, np.array(pts), np.array(conf))
     finally:
+        reader.close()
+
+
+def retrack(path: str, k: int, stop: int, points: np.ndarray, fps: float):
+    """Carry a hand correction of frame ``k`` forward through frames ``k+1 .. stop-1``
+    (``FaceTracker.follow``); ``stop`` is the next hand-corrected frame or the clip's end.
+
+    Yields
+    ------
+    ("progress", done, total) : after each re-tracked frame (``total = stop - k - 1``).
+    ("retracked", k + 1, (m, 68, 2) float, (m,) float) : once, at the end: the landmarks
+        and confidences of frames ``k+1 .. k+m``; ``m < total`` when the fit degraded at
+        frame ``k+m+1`` (the frames from there keep their landmarks). Nothing when closed
+        (cancelled) before the end.
+    """
+    from tssw.landmarks import FaceTracker
+
+    total = stop - k - 1
+    reader, _ = open_clip(path)
+    frames = reader.frames(k, stop)
+    tracker = FaceTracker(shared_detector(), fps=float(fps))
+    pts, conf = [], []
+    try:
+        for res in tracker.follow((f for _, f in frames), points, total=total):
+            pts.append(res.points)
+            conf.append(res.confidence)
+            yield ("progress", res.index, total)
+        yield ("retracked", k + 1, np.array(pts).reshape(-1, 68, 2), np.array(conf, float))
+    finally:
+        frames.close()
         reader.close()
 
 
@@ -138,7 +169,8 @@ def warp_analysis(spec, size: tuple[int, int], fps: float, level: int = 6):
             warper.reset()
             prev = None
             continue
-        x0, y0, x1, y1 = warper.stats["roi"]
+        # No ROI when no pixel moved (targets equal to the points): the whole zero field.
+        x0, y0, x1, y1 = warper.stats.get("roi") or (0, 0, w, h)
         jitter = np.nan
         if prev is not None:
             d = fld[:, y0:y1, x0:x1] - prev[:, y0:y1, x0:x1]

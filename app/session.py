@@ -16,6 +16,7 @@ from PySide6.QtGui import QUndoStack
 from app import analysis
 from app.engine import FrameRequest, PreviewSpec, snapshot_points
 from app.project import Project
+from app.retrack import Retracker
 from app.workers import PreviewService, start_generator, wait_for
 
 
@@ -56,6 +57,7 @@ class Session(QObject):
         self.warp_worker = None
         self.open_worker = None
         self.source_worker = None
+        self.retracker = Retracker(self)
         self._open_serial = 0
         self._open_request: tuple = ("", False, None)
         self.original: np.ndarray | None = None
@@ -166,6 +168,7 @@ class Session(QObject):
 
     def stop_workers(self) -> None:
         self._warp_timer.stop()
+        self.retracker.stop()
         for name in ("analysis_worker", "warp_worker", "source_worker"):
             worker = getattr(self, name)
             if worker is not None:
@@ -176,8 +179,9 @@ class Session(QObject):
 
     @property
     def busy(self) -> bool:
-        return any(w is not None for w in (self.analysis_worker, self.warp_worker,
-                                           self.open_worker))  # fmt: skip
+        return self.retracker.running or any(
+            w is not None for w in (self.analysis_worker, self.warp_worker, self.open_worker)
+        )
 
     # ---- landmark analysis ---------------------------------------------------------------
     def start_analysis(self) -> None:
@@ -273,7 +277,11 @@ class Session(QObject):
             self._warp_timer.start()  # debounced: restart the curves after the user stops
 
     def _on_landmarks(self, a: int, b: int) -> None:
+        # While the analysis streams in, only a change of the shown frame matters; after
+        # it (a re-track, an undo) any change makes the preview on its way stale.
         if a <= self.project.current_frame < b or self.result is None:
+            self.request()
+        elif self.analysis_worker is None:
             self.request()
 
     def set_compare_mba(self, on: bool) -> None:

@@ -123,6 +123,8 @@ class MainWindow(FileActions, QMainWindow):
         s.thumbnail_ready.connect(self.timeline.add_thumbnail)
         s.analysis_progress.connect(self._analysis_progress)
         s.analysis_done.connect(self.progress.hide)
+        s.retracker.progress.connect(self._retrack_progress)
+        s.retracker.finished.connect(lambda *_: self.progress.hide())
         s.warp_started.connect(self.curves.clear_warp)
         s.warp_value.connect(self._warp_value)
         s.warp_done.connect(self._warp_done)
@@ -229,7 +231,14 @@ class MainWindow(FileActions, QMainWindow):
         self._frame_label(0)
         self.surfaces.set_field(None)
 
+    def _retrack_progress(self, done: int, total: int) -> None:
+        self.progress.setFormat("re-tracking %p%")
+        self.progress.show()
+        self.progress.setRange(0, total)
+        self.progress.setValue(done)
+
     def _analysis_progress(self, done: int, total: int) -> None:
+        self.progress.setFormat("landmarks %p%")
         self.progress.show()
         self.progress.setRange(0, total)
         self.progress.setValue(done)
@@ -246,8 +255,10 @@ class MainWindow(FileActions, QMainWindow):
 
     # ---- landmark editing --------------------------------------------------------------
     def _landmark_dragged(self, i: int, start, end) -> None:
-        undo.move_landmark(self.session.undo, self.project, self.project.current_frame,
-                           start, end)  # fmt: skip
+        command = undo.move_landmark(self.session.undo, self.project,
+                                     self.project.current_frame, start, end)  # fmt: skip
+        # Later frames follow the correction through the tracker, on a worker.
+        self.session.retracker.start(command)
 
     def _forehead_dragged(self, i: int, start, end) -> None:
         undo.place_forehead(self.session.undo, self.project, self.project.current_frame, end)
