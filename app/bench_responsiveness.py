@@ -86,6 +86,11 @@ def main(argv=None) -> int:
     folder = tempfile.mkdtemp(prefix="tssw-bench-")
     clip = os.path.join(folder, "sample_720p.mp4")
     make_720p(clip, 30 if args.quick else 75)
+    from app.detector import preload
+
+    t_load = time.perf_counter()
+    preload()  # what the window's session does at startup, before it is shown
+    load_ms = 1e3 * (time.perf_counter() - t_load)
     win = MainWindow(quiet=True, allow_gl=False)
     win.resize(1500, 950)
     win.show()
@@ -148,6 +153,7 @@ def main(argv=None) -> int:
         "longest_gui_stall_during_open_and_analysis_ms": 1e3 * stall_open,
         "open_ms": open_ms,
         "longest_gui_stall_during_open_ms": 1e3 * stall_opening,
+        "detector_load_at_startup_ms": load_ms,
     }
     print("TSSW Studio responsiveness at 720p (2 shared cores; medians)")
     print(f"  slider -> first preview  {figures['slider_first_preview_ms_median']:7.1f} ms "
@@ -162,6 +168,7 @@ def main(argv=None) -> int:
     )
     print(f"  opening the clip         {open_ms:7.1f} ms on a worker "
           f"(longest GUI stall meanwhile {1e3 * stall_opening:.1f} ms)")  # fmt: skip
+    print(f"  detector load            {load_ms:7.1f} ms once at startup, before the window shows")
     print(f"  closing the window       {close_ms:7.1f} ms (stops the workers)")
     return 0
 

@@ -13,7 +13,7 @@ import numpy as np
 from PySide6.QtCore import QObject, QThreadPool, QTimer, Signal
 from PySide6.QtGui import QUndoStack
 
-from app import analysis
+from app import analysis, detector
 from app.engine import FrameRequest, PreviewSpec, snapshot_points
 from app.project import Project
 from app.retrack import Retracker
@@ -40,6 +40,9 @@ class Session(QObject):
 
     def __init__(self, project: Project | None = None, parent: QObject | None = None) -> None:
         super().__init__(parent)
+        # dlib's predictor load holds the GIL ~0.5 s on any thread: done once per process
+        # here, before the window shows, instead of freezing the GUI at each analysis.
+        detector.preload()
         pool = QThreadPool.globalInstance()
         # The frame and preview workers hold two pool threads for the session's life;
         # analyses, opening and exports need their own, whatever the core count.
