@@ -8,6 +8,7 @@ features are pixel intensities, so colour adds nothing and costs a conversion).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import cv2
 import numpy as np
@@ -106,11 +107,7 @@ class DlibDetector:
         self.fit_size = fit_size
         self._dlib = dlib
         self._detector = dlib.get_frontal_face_detector()
-        path = face_recognition_models.pose_predictor_model_location()
-        try:
-            self._predictor = dlib.shape_predictor(path)
-        except RuntimeError as exc:  # a damaged install: say which file
-            raise LandmarkError(f"cannot load the dlib shape predictor {path}: {exc}") from exc
+        self._predictor = _shape_predictor(face_recognition_models.pose_predictor_model_location())
 
     def _scan(self, gray: np.ndarray, upsample: int, threshold: float):
         """Run the HOG detector; returns [(x0, y0, x1, y1, score)] in ``gray``'s pixels."""
@@ -235,3 +232,18 @@ class DlibDetector:
             if box_iou(win, bbox) >= min_iou:
                 best = max(best, score)
         return best
+
+
+@lru_cache(maxsize=2)
+def _shape_predictor(path: str):
+    """The 68-point model, loaded once per process and shared by every detector.
+
+    Loading the 100 MB model holds the GIL for about half a second (measured in the editor),
+    whatever thread does it; its ``__call__`` only reads the model, so instances share it.
+    """
+    import dlib
+
+    try:
+        return dlib.shape_predictor(path)
+    except RuntimeError as exc:  # a damaged install: say which file
+        raise LandmarkError(f"cannot load the dlib shape predictor {path}: {exc}") from exc
