@@ -19,7 +19,9 @@ from tssw.errors import TsswError
 from tssw.modes.base import Clip, GeometricMode, warp_rows
 
 WARMUP = 8
-BUDGET_MS = 50.0  # slider-to-preview target of the first (fast) stage
+# Compute budget of the first (fast) preview stage: the 50 ms slider-to-preview target
+# less ~10 ms of request dispatch and display measured by app.bench_responsiveness.
+BUDGET_MS = 40.0
 
 
 def open_clip(path: str):
