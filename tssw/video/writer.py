@@ -85,7 +85,7 @@ class VideoWriter:
         threaded: bool = True,
         queue_size: int = 8,
         input_path=None,
-        keyframe_seconds: float = 2.0,
+        keyframe_seconds: float = 1.0,
     ):
         self.path = os.path.abspath(str(path))
         self.keyframe_seconds = float(keyframe_seconds)
