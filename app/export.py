@@ -159,3 +159,52 @@ def export_landmarks_dialog(window) -> None:
             io.save_json(landmark_sequence(window.project, spec), out)
         except (TsswError, OSError) as exc:
             window.notify("Cannot export landmarks", str(exc))
+
+
+def measurements(window) -> dict:
+    """The editor's per-frame measurements of the clip, ready for ``json.dump``.
+
+    The curves under the timeline (landmark speed, warp jitter, fit residual, CG iterations)
+    with the clip and the solver settings they were measured with; NaN (not computed yet)
+    is written as null.
+    """
+    p = window.project
+    info = p.info
+    curves = {
+        name: [None if not np.isfinite(v) else float(v) for v in np.asarray(values, float)]
+        for name, values in window.curves.values.items()
+    }
+    return {
+        "format": "tssw-studio-measurements",
+        "version": 1,
+        "clip": None if info is None else str(info.path),
+        "frame_count": None if info is None else int(info.frame_count),
+        "fps": None if info is None else str(info.fps),
+        "mode": p.mode,
+        "alpha": float(p.alpha),
+        "beta": float(p.beta),
+        "method": p.method,
+        "curves": curves,
+    }
+
+
+def write_measurements(window, path) -> None:
+    """Write :func:`measurements` to ``path`` (a temporary name renamed at the end)."""
+    import json
+
+    tmp = f"{path}.tmp"
+    with open(tmp, "w") as f:
+        json.dump(measurements(window), f, indent=1)
+    os.replace(tmp, path)
+
+
+def export_measurements_dialog(window) -> None:
+    if window.project.info is None:
+        window.notify("Cannot export measurements", "no clip is open")
+        return
+    out, _ = QFileDialog.getSaveFileName(window, "Export measurements", "", "JSON (*.json)")
+    if out:
+        try:
+            write_measurements(window, out)
+        except OSError as exc:
+            window.notify("Cannot export measurements", str(exc))

@@ -16,10 +16,11 @@ from fractions import Fraction
 import numpy as np
 from PySide6.QtCore import QObject, Signal
 
+from tssw.warp import DEFAULT_ALPHA, DEFAULT_BETA, METHODS
+
 N_POINTS = 68
 N_FOREHEAD = 7
 MODES = ("expression", "beauty", "makeup", "replacement")
-METHODS = ("tssw", "mba", "mls-rigid", "mls-similarity", "tps")
 
 # Defaults of each mode's own settings; the panels edit these dicts through set_mode_param.
 MODE_DEFAULTS: dict[str, dict] = {
@@ -71,8 +72,9 @@ class Project(QObject):
         self._reset_clip_state(0)
         self.mode = "expression"
         self.mode_params = copy.deepcopy(MODE_DEFAULTS)
-        self.alpha = 0.8
-        self.beta = 1.0
+        # The engine's defaults: the paper's alpha, beta 5 (see tssw.warp.DEFAULT_BETA).
+        self.alpha = DEFAULT_ALPHA
+        self.beta = DEFAULT_BETA
         self.method = "tssw"
         self.path: str | None = None  # where the project was last saved
         self.dirty = False

@@ -148,6 +148,11 @@ class FileActions:
 
         export_landmarks_dialog(self)
 
+    def export_measurements_dialog(self) -> None:
+        from app.export import export_measurements_dialog
+
+        export_measurements_dialog(self)
+
     def _refresh_recent(self) -> None:
         self.recent_menu.clear()
         for path in files.recent_files():

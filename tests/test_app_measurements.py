@@ -1,0 +1,30 @@
+"""Editor: the per-frame measurements under the timeline export as JSON."""
+
+from __future__ import annotations
+
+import json
+
+from tests.app_fixtures import (  # noqa: F401
+    isolated_settings,
+    no_dangling_threads,
+    open_sample,
+    window,
+)
+
+
+def test_measurements_export_as_json(qtbot, window, tmp_path):  # noqa: F811
+    from app.export import write_measurements
+
+    win = window
+    open_sample(qtbot, win)
+    # the warp curves are filled by a background analysis: wait for a few frames of them
+    qtbot.waitUntil(lambda: sum(v == v for v in win.curves.values["cg"]) > 10, timeout=60_000)
+    out = tmp_path / "m.json"
+    write_measurements(win, out)
+    data = json.loads(out.read_text())
+    assert data["format"] == "tssw-studio-measurements" and data["frame_count"] == 75
+    assert data["beta"] == win.project.beta and data["method"] == "tssw"
+    speed = data["curves"]["speed"]
+    assert len(speed) == 75 and sum(s is not None for s in speed) > 70
+    cg = [c for c in data["curves"]["cg"] if c is not None]
+    assert len(cg) > 10 and max(cg) >= 1  # TSSW steps ran CG iterations
