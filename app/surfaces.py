@@ -78,8 +78,21 @@ class SurfacePlots(QWidget):
         import pyqtgraph.opengl as gl
 
         self.gl_view = gl.GLViewWidget()
-        self.gl_surface = gl.GLSurfacePlotItem(shader="heightColor", smooth=False)
-        self.gl_view.addItem(self.gl_surface)
+        self.gl_view.setCameraPosition(distance=5.0, elevation=35, azimuth=-60)
+        self.gl_view.setBackgroundColor("k")
+        # The horizontal (left) and vertical (right) surfaces side by side, in a unit box:
+        # ROI width maps to 2 scene units, the larger |displacement| to 0.6.
+        self.gl_surfaces = []
+        for offset in (-1.15, 1.15):
+            item = gl.GLSurfacePlotItem(shader=None, smooth=False, drawEdges=False)
+            item.setVisible(False)  # an item without data fails to draw
+            item.translate(offset, 0, 0)
+            self.gl_view.addItem(item)
+            self.gl_surfaces.append(item)
+        grid = gl.GLGridItem()
+        grid.setSize(4.6, 2.4)
+        grid.setSpacing(0.2, 0.2)
+        self.gl_view.addItem(grid)
         self.tabs.addTab(self.gl_view, "3D")
 
     # ---- data --------------------------------------------------------------------------
@@ -105,10 +118,31 @@ class SurfacePlots(QWidget):
         for plot, _ in self.plots:
             plot.vb.setRange(xRange=(x0, x1), yRange=(y0, y1), padding=0.05)
         if self.gl_view is not None:
-            step = max(1, field.shape[2] // 120)  # keep the mesh light
-            z = field[0, ::step, ::step].T * 5
-            self.gl_surface.setData(z=z)
+            self._set_gl(field[:, y0:y1, x0:x1])
         self._update_section()
+
+    def _set_gl(self, crop: np.ndarray) -> None:
+        """Mesh the ROI's two surfaces (decimated to ~100 vertices a side), coloured by
+        value with the 2D views' colour map."""
+        if crop.size == 0:
+            return
+        h, w = crop.shape[1:]
+        step = max(1, max(h, w) // 100)
+        sub = crop[:, ::step, ::step]
+        v = float(np.max(np.abs(sub))) or 1e-3
+        xs = np.linspace(-1, 1, sub.shape[2])
+        ys = np.linspace(-1, 1, sub.shape[1]) * (h / max(w, 1))
+        cmap = pg.colormap.get(_CMAP)
+        for item, comp in zip(self.gl_surfaces, sub, strict=True):
+            z = comp.T / v * 0.6  # GLSurfacePlotItem indexes z[x, y]
+            colors = cmap.map((comp.T / v + 1) / 2, mode="float")[:, ::-1]
+            # image rows grow downwards: flip y so the face is upright seen from above;
+            # the item wants one RGBA row per vertex, in z's (x, y) order
+            item.setData(
+                x=xs, y=-ys[::-1], z=np.ascontiguousarray(z[:, ::-1]),
+                colors=np.ascontiguousarray(colors, np.float32).reshape(-1, 4),
+            )  # fmt: skip
+            item.setVisible(True)
 
     def set_cursor(self, x: float, y: float) -> None:
         """Move the cross-section to row ``y`` (frame pixels)."""
