@@ -33,12 +33,28 @@ from app.window_files import IMAGE_EXT, VIDEO_EXT, FileActions
 __all__ = ["IMAGE_EXT", "VIDEO_EXT", "MainWindow"]
 
 
+# Python's cyclic GC runs in whichever thread happens to allocate; collecting a Qt wrapper
+# there destroys its QObject off the GUI thread, which deadlocked an export (the worker waited
+# for the GIL inside ~QObject while the GUI thread held the GIL and waited for Qt's mutex;
+# seen in CI). pyqtgraph's collector disables automatic GC and collects on a GUI-thread timer.
+_GUI_THREAD_GC = None
+
+
+def _collect_garbage_on_the_gui_thread() -> None:
+    global _GUI_THREAD_GC
+    if _GUI_THREAD_GC is None:
+        from pyqtgraph.util.garbage_collector import GarbageCollector
+
+        _GUI_THREAD_GC = GarbageCollector(interval=0.5)
+
+
 class MainWindow(FileActions, QMainWindow):
     """TSSW Studio's window. ``quiet=True`` collects messages in ``self.messages`` instead
     of showing modal boxes (for tests and scripted runs)."""
 
     def __init__(self, quiet: bool = False, allow_gl: bool = True) -> None:
         super().__init__()
+        _collect_garbage_on_the_gui_thread()
         self.quiet = quiet
         self.messages: list[tuple[str, str]] = []
         self.setWindowTitle("TSSW Studio")
