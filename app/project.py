@@ -16,11 +16,12 @@ from fractions import Fraction
 import numpy as np
 from PySide6.QtCore import QObject, Signal
 
+from tssw.modes import MODE_NAMES
 from tssw.warp import DEFAULT_ALPHA, DEFAULT_BETA, METHODS
 
 N_POINTS = 68
 N_FOREHEAD = 7
-MODES = ("expression", "beauty", "makeup", "replacement")
+MODES = MODE_NAMES  # the engine's list, in the picker's order
 
 # Defaults of each mode's own settings; the panels edit these dicts through set_mode_param.
 MODE_DEFAULTS: dict[str, dict] = {
@@ -135,20 +136,17 @@ class Project(QObject):
 
     def set_landmark_edit(self, t: int, points: np.ndarray | None) -> None:
         """Replace frame ``t``'s landmarks by ``points`` (68, 2); None reverts to detection."""
-        if points is None:
-            self.landmark_edits.pop(t, None)
-        else:
-            self.landmark_edits[t] = np.array(points, float)
-        self.version += 1
-        self.dirty = True
-        self.edits_changed.emit(t)
+        self._set_edit(self.landmark_edits, t, points)
 
     def set_forehead_edit(self, t: int, points: np.ndarray | None) -> None:
         """Hand-place the 7 forehead points (7, 2) on frame ``t``; None removes them."""
+        self._set_edit(self.forehead_edits, t, points)
+
+    def _set_edit(self, edits: dict, t: int, points: np.ndarray | None) -> None:
         if points is None:
-            self.forehead_edits.pop(t, None)
+            edits.pop(t, None)
         else:
-            self.forehead_edits[t] = np.array(points, float)
+            edits[t] = np.array(points, float)
         self.version += 1
         self.dirty = True
         self.edits_changed.emit(t)

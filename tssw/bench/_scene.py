@@ -12,6 +12,8 @@ import pathlib
 import cv2
 import numpy as np
 
+from tssw.landmarks.io import read_pts
+
 FACES = pathlib.Path(__file__).resolve().parents[2] / "resources" / "faces"
 MOUTH_CHIN = np.r_[5:12, 48:68]  # lower jaw and both lips (iBUG 68, 0-based)
 
@@ -21,9 +23,7 @@ def load_face():
     img = cv2.imread(str(FACES / "lfpw_image_0001.png"))
     if img is None:
         raise FileNotFoundError(f"missing {FACES / 'lfpw_image_0001.png'}")
-    body = (FACES / "lfpw_image_0001.pts").read_text().split("{")[1].split("}")[0]
-    pts = np.array([[float(v) for v in ln.split()] for ln in body.strip().splitlines()]) - 1
-    return img, pts
+    return img, read_pts(str(FACES / "lfpw_image_0001.pts"))
 
 
 def face_frame(height, width, face_fraction=0.45):

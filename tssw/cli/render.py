@@ -6,9 +6,8 @@ import threading
 
 from tssw.cli._progress import ProgressBar
 from tssw.errors import Cancelled
+from tssw.modes import MODE_NAMES
 from tssw.warp import DEFAULT_BETA, METHODS
-
-MODES = ("expression", "beauty", "makeup", "replacement")
 
 
 def register(subparsers) -> None:
@@ -20,7 +19,7 @@ def register(subparsers) -> None:
     )
     p.add_argument("input", help="input video")
     p.add_argument("-o", "--output", required=True, help="output .mp4 (folder is created)")
-    p.add_argument("--mode", required=True, choices=MODES)
+    p.add_argument("--mode", required=True, choices=MODE_NAMES)
     p.add_argument("--c", type=float, default=1.3, help="expression factor in (0, 3] (1.3)")
     p.add_argument("--neutral", type=int, help="neutral frame (expression, beauty)")
     p.add_argument("--strength", type=float, default=1.0, help="beauty strength in [0, 1]")
@@ -33,7 +32,9 @@ def register(subparsers) -> None:
     p.add_argument("--source", help="replacement: the clip whose face is used")
     p.add_argument("--offset", type=int, help="replacement: fixed source offset (no DTW)")
     p.add_argument("--alpha", type=float, default=0.8, help="TSSW smoothness (0.8)")
-    p.add_argument("--beta", type=float, default=DEFAULT_BETA, help=f"TSSW feature weight ({DEFAULT_BETA:g})")
+    p.add_argument(
+        "--beta", type=float, default=DEFAULT_BETA, help=f"TSSW feature weight ({DEFAULT_BETA:g})"
+    )
     p.add_argument("--method", choices=METHODS, default="tssw")
     p.add_argument("--landmarks", help="landmarks JSON of the input (default: track, cached)")
     p.add_argument("--range", dest="frame_range", help="frames A:B (end exclusive)")
