@@ -8,7 +8,7 @@ import pytest
 from tests._render_data import SAMPLE, FrameList, sample_frames, write_clip
 from tssw.errors import Cancelled, LandmarkError, VideoError
 from tssw.modes import Clip, make_mode
-from tssw.pipeline import _loop, clip_landmarks, render
+from tssw.pipeline import FrameRenderer, _loop, clip_landmarks, render
 
 
 @pytest.fixture(scope="module")
@@ -38,7 +38,7 @@ def _run_loop(path, seq, mode, a=0, b=None):
         clip = Clip(seq.points, forehead, (info.height, info.width))
         mode.prepare(clip)
         out = FrameList()
-        stats = _loop(reader, out, mode, clip, a, b, "tssw", 0.8, 1.0, None, None)
+        stats = _loop(reader, out, FrameRenderer(clip, mode, "tssw", 0.8, 1.0), a, b, None, None)
         return out.frames, stats
 
 

@@ -16,12 +16,164 @@ import os
 import time
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from tssw.errors import Cancelled, LandmarkError, VideoError
 from tssw.modes import Clip, make_mode, warp_rows
+from tssw.modes.base import GeometricMode
 from tssw.video.transcoder import read_ahead
-from tssw.warp import DEFAULT_BETA, METHODS, Warper
+from tssw.warp import DEFAULT_ALPHA, DEFAULT_BETA, Warper
+
+# The render's methods: how the track is prepared and which warper solves each frame.
+# `tssw bench temporal` chose the default (README, "Temporal coherence").
+METHODS = {
+    "smooth": "zero-lag face-aligned smoothing of the whole track, then a per-frame "
+    "B-spline warp (MBA): the steadiest (default)",
+    "smooth-tssw": "the same smoothing, then TSSW with the previous lattice carried by the "
+    "face's motion",
+    "tssw-follow": "causal TSSW (no look-ahead) whose previous lattice is carried by the "
+    "landmarks' similarity, so head motion is not penalized",
+    "tssw": "the paper's causal TSSW on the raw track (lattice in image coordinates)",
+    "mba": "per-frame multilevel B-spline approximation on the raw track",
+    "mls-rigid": "per-frame rigid moving least squares (Schaefer 2006) on the raw track",
+    "mls-similarity": "per-frame similarity moving least squares on the raw track",
+    "tps": "per-frame thin-plate spline on the raw track",
+}
+DEFAULT_METHOD = "smooth"
+
+
+def method_spec(method: str) -> tuple[bool, str, str | bool]:
+    """``(smooth the track, Warper method, Warper motion_compensation)`` of a render method."""
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
+    if method == "smooth":
+        return True, "mba", False
+    if method == "smooth-tssw":
+        return True, "tssw", "landmarks"
+    if method == "tssw-follow":
+        return False, "tssw", "landmarks"
+    return False, method, False
+
+
+def prepare_clip(seq, info_or_size, fps: float, method: str = DEFAULT_METHOD) -> tuple:
+    """The :class:`~tssw.modes.Clip` a render method's modes see, and the track report.
+
+    Parameters
+    ----------
+    seq : LandmarkSequence of the whole video.
+    info_or_size : (height, width).
+    fps : float
+    method : a key of :data:`METHODS`.
+
+    Returns
+    -------
+    (Clip, report dict): smoothed points for the smoothing methods, the raw track otherwise;
+    ``Clip.weight`` holds the fades around long gaps.
+    """
+    from tssw.temporal import prepare_track
+
+    smooth, _, _ = method_spec(method)
+    track = prepare_track(seq, fps, smooth=smooth)
+    return Clip(track.points, track.forehead, tuple(info_or_size), float(fps),
+                weight=track.weight), track.report  # fmt: skip
+
+
+class FrameRenderer:
+    """Render single frames of a prepared clip exactly as the export does.
+
+    Parameters
+    ----------
+    clip : Clip
+        From :func:`prepare_clip`; the mode must have been prepared with it.
+    mode : a prepared mode object.
+    method, alpha, beta : the render's.
+
+    Notes
+    -----
+    For the per-frame methods (``smooth``, ``mba``, ``mls-*``, ``tps``) frame ``t`` renders
+    the same whatever was rendered before, so a preview equals the export. The TSSW methods
+    carry a lattice from frame to frame: a call whose ``t`` does not follow the previous
+    call's restarts the shot from MBA (warm up with :meth:`advance` from the shot's start to
+    reproduce the export).
+    """
+
+    def __init__(self, clip: Clip, mode, method: str = DEFAULT_METHOD,
+                 alpha: float = DEFAULT_ALPHA, beta: float = DEFAULT_BETA):  # fmt: skip
+        _, wmethod, motion = method_spec(method)
+        H, W = clip.size
+        self.clip, self.mode, self.method = clip, mode, method
+        self.warper = Warper(H, W, alpha=alpha, beta=beta, method=wmethod,
+                             motion_compensation=motion)  # fmt: skip
+        self.stateful = wmethod == "tssw"
+        self.warps = getattr(mode, "warps", True)
+        self.geometric = isinstance(mode, GeometricMode)
+        self._has = clip.has_face()
+        self._last = None
+        self.times = {"targets": [], "warp": [], "composite": []}
+
+    def weight(self, t: int) -> float:
+        """Edit strength of frame ``t`` (0 when there is no face)."""
+        if not self._has[t]:
+            return 0.0
+        w = self.clip.weight
+        return 1.0 if w is None else float(w[t])
+
+    def _targets(self, t):
+        Q = self.clip.control_points(t)
+        P = self.mode.targets(t, Q)
+        w = self.weight(t)
+        if self.geometric and w < 1.0:
+            P = Q + w * (P - Q)  # a fade scales the displacement: no ghost
+        return Q, P, w
+
+    def advance(self, t: int) -> None:
+        """Step the temporal state through frame ``t`` without rendering it (warm-up)."""
+        if not self.stateful:
+            return
+        if self._last is None or t != self._last + 1 or self.weight(t) <= 0:
+            self.warper.reset()
+        self._last = t
+        if self.weight(t) <= 0 or not self.warps:
+            return
+        Q, P, _ = self._targets(t)
+        rows = warp_rows(len(P))
+        try:
+            self.warper.step(self.clip.control_points(t)[rows], P[rows])
+        except ValueError:
+            self.warper.reset()
+
+    def render(self, t: int, frame: np.ndarray) -> tuple[np.ndarray, bool]:
+        """Frame ``t`` edited: ``(out, edited)``; a faceless frame is returned unchanged."""
+        if self.stateful and (self._last is None or t != self._last + 1):
+            self.warper.reset()
+        self._last = t
+        w = self.weight(t)
+        if w <= 0:
+            self.warper.reset()  # the face is gone: restart from MBA when it returns
+            return frame, False
+        t0 = time.perf_counter()
+        Q, P, w = self._targets(t)
+        image, S = self.mode.source_image(t, frame)
+        t1 = time.perf_counter()
+        warped = image
+        if self.warps:
+            rows = warp_rows(len(P))
+            try:
+                warped, _ = self.warper.warp(image, S[rows], P[rows])
+            except ValueError:  # every target outside the frame: leave it be
+                warped = None
+        t2 = time.perf_counter()
+        if warped is None:
+            self.warper.reset()
+            return frame, False
+        out = self.mode.composite(t, frame, warped, Q, P)
+        if not self.geometric and w < 1.0:  # a transfer fades by cross-dissolve
+            out = cv2.addWeighted(out, w, frame, 1.0 - w, 0.0)
+        self.times["targets"].append(t1 - t0)
+        self.times["warp"].append(t2 - t1)
+        self.times["composite"].append(time.perf_counter() - t2)
+        return out, True
 
 
 def cache_dir() -> Path:
@@ -116,8 +268,8 @@ def render(
     params: dict | None = None,
     *,
     landmarks=None,
-    method: str = "tssw",
-    alpha: float = 0.8,
+    method: str = DEFAULT_METHOD,
+    alpha: float = DEFAULT_ALPHA,
     beta: float = DEFAULT_BETA,
     frame_range=None,
     progress=None,
@@ -134,7 +286,8 @@ def render(
     mode : a mode name (see :data:`tssw.modes.MODE_NAMES`) or a built mode object.
     params : keyword parameters of the mode when ``mode`` is a name.
     landmarks : a landmarks JSON file for the input, or None to track (cached).
-    method, alpha, beta : the warper's (see :class:`tssw.Warper`).
+    method : a key of :data:`METHODS` (default ``smooth``).
+    alpha, beta : the TSSW weights (see :class:`tssw.Warper`).
     frame_range : "A:B" or (a, b), frames ``a <= t < b``; None for all.
     progress : callable(done, total) for rendered frames; ``landmark_progress`` likewise
         for tracking.
@@ -142,13 +295,13 @@ def render(
 
     Returns
     -------
-    dict with ``frames``, ``faces`` (frames edited), ``seconds``, ``fps`` and per-stage
-    median milliseconds (``ms_targets``, ``ms_warp``, ``ms_composite``).
+    dict with ``frames``, ``faces`` (frames edited), ``seconds``, ``fps``, per-stage
+    median milliseconds (``ms_targets``, ``ms_warp``, ``ms_composite``) and ``track`` (frames
+    detected, bridged, faded and lost: :mod:`tssw.temporal`).
     """
     from tssw.video import VideoWriter, open_video
 
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
+    _, wmethod, _ = method_spec(method)
     if not os.path.isfile(str(input_path)):
         raise VideoError(f"{input_path}: no such file")
     out = check_output(input_path, output_path)
@@ -156,15 +309,14 @@ def render(
     with open_video(str(input_path)) as reader:
         info = reader.info
         a, b = parse_range(frame_range, info.frame_count)
-        Warper(info.height, info.width, alpha=alpha, beta=beta, method=method)  # validates
+        Warper(info.height, info.width, alpha=alpha, beta=beta, method=wmethod)  # validates
         for src in getattr(mode, "source_paths", ()):
             check_output(src, output_path)  # never overwrite a source clip either
             mode.attach_landmarks(src, clip_landmarks(src, progress=landmark_progress,
                                                       cancel=cancel))  # fmt: skip
         seq = clip_landmarks(input_path, landmarks=landmarks, progress=landmark_progress,
                              cancel=cancel)  # fmt: skip
-        forehead = seq.forehead if np.isfinite(seq.forehead).any() else None
-        clip = Clip(seq.points, forehead, (info.height, info.width), float(info.fps))
+        clip, track = prepare_clip(seq, (info.height, info.width), float(info.fps), method)
         mode.prepare(clip)
         ts = reader.timestamps()
         t1 = ts[b - 1] + 1.0 / float(info.fps)
@@ -175,8 +327,8 @@ def render(
         )  # fmt: skip
         t_start = time.perf_counter()
         try:
-            stats = _loop(reader, writer, mode, clip, a, b, method, alpha, beta,
-                          progress, cancel)  # fmt: skip
+            renderer = FrameRenderer(clip, mode, method, alpha, beta)
+            stats = _loop(reader, writer, renderer, a, b, progress, cancel)
         except BaseException:
             writer.abort()
             raise
@@ -186,54 +338,27 @@ def render(
     # End to end includes the encoder's tail (flushed at close).
     stats["seconds"] = time.perf_counter() - t_start
     stats["fps"] = stats["frames"] / max(stats["seconds"], 1e-9)
+    stats["track"] = track
+    stats["method"] = method
     return stats
 
 
-def _loop(reader, writer, mode, clip, a, b, method, alpha, beta, progress, cancel) -> dict:
-    H, W = clip.size
-    warper = Warper(H, W, alpha=alpha, beta=beta, method=method)
-    warps = getattr(mode, "warps", True)
-    times = {"targets": [], "warp": [], "composite": []}
-    faces, done, fresh = 0, 0, True
+def _loop(reader, writer, renderer, a, b, progress, cancel) -> dict:
+    faces, done = 0, 0
     start = time.perf_counter()
     # decoding runs ahead on its own thread; closing the generator stops and joins it
     with contextlib.closing(read_ahead(reader.frames(a, b))) as frames:
         for t, frame in frames:
             if cancel is not None and cancel.is_set():
                 raise Cancelled("rendering was cancelled; no output was written")
-            out = frame
-            if clip.has_face()[t]:
-                t0 = time.perf_counter()
-                Q = clip.control_points(t)
-                P = mode.targets(t, Q)
-                image, S = mode.source_image(t, frame)
-                t1 = time.perf_counter()
-                warped = image
-                if warps:
-                    if fresh:
-                        warper.reset()
-                    rows = warp_rows(len(P))
-                    try:
-                        warped, _ = warper.warp(image, S[rows], P[rows])
-                    except ValueError:  # every target outside the frame: leave it be
-                        warped = None
-                t2 = time.perf_counter()
-                if warped is not None:
-                    out = mode.composite(t, frame, warped, Q, P)
-                    faces += 1
-                    fresh = False
-                else:
-                    fresh = True
-                times["targets"].append(t1 - t0)
-                times["warp"].append(t2 - t1)
-                times["composite"].append(time.perf_counter() - t2)
-            else:
-                fresh = True  # the face is gone: restart from MBA when it returns
+            out, edited = renderer.render(t, frame)
+            faces += int(edited)
             writer.write(out)
             done += 1
             if progress is not None:
                 progress(done, b - a)
     seconds = time.perf_counter() - start
+    times = renderer.times
     med = {f"ms_{k}": 1e3 * float(np.median(v)) if v else 0.0 for k, v in times.items()}
     return {"frames": done, "faces": faces, "seconds": seconds,
             "fps": done / max(seconds, 1e-9), **med}  # fmt: skip

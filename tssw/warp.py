@@ -14,6 +14,7 @@ import numpy as np
 
 from tssw.baselines.mls import mls_field
 from tssw.baselines.tps import tps_field
+from tssw.landmarks.similarity import fit_similarity
 from tssw.lattice import LatticeGrid
 from tssw.mba import mba
 from tssw.motion import estimate_face_motion, transport_lattice
@@ -44,9 +45,12 @@ class Warper:
     method : {"tssw", "mba", "mls-rigid", "mls-similarity", "tps"}
         ``tssw`` starts each shot with MBA and then steps with the temporal energy; the
         others solve every frame alone (the baselines).
-    motion_compensation : bool
-        Move the previous lattice with the face's motion between the two frames, measured
-        by sparse optical flow on the face (``tssw.motion``), before the TSSW step.
+    motion_compensation : bool or {"image", "landmarks"}
+        Move the previous lattice with the face's motion between the two frames before the
+        TSSW step: ``True``/``"image"`` measures it by sparse optical flow on the face
+        (``tssw.motion``), ``"landmarks"`` takes the least-squares similarity between the two
+        frames' points (it sees motion on a flat or dark face too), so the temporal term
+        follows the face instead of penalising its motion like noise.
     rtol, maxiter : float, int
         CG tolerance and iteration cap of the TSSW step.
 
@@ -83,7 +87,15 @@ class Warper:
         self.height, self.width = self.grid.height, self.grid.width
         self.alpha, self.beta = float(alpha), float(beta)
         self.method = method
-        self.motion_compensation = bool(motion_compensation)
+        if motion_compensation not in (False, True, "image", "landmarks"):
+            raise ValueError(
+                f"motion_compensation must be False, 'image' or 'landmarks'; got {motion_compensation!r}"
+            )
+        self.motion_source = (
+            None if not motion_compensation else "landmarks" if motion_compensation == "landmarks"
+            else "image"
+        )  # fmt: skip
+        self.motion_compensation = self.motion_source == "image"
         self.rtol, self.maxiter = rtol, maxiter
         self.stats: dict = {}
         xs = np.arange(self.width, dtype=np.float32)
@@ -96,6 +108,8 @@ class Warper:
         self.psi = None
         self._prev_gray = None
         self._prev_box = None
+        self._prev_q = None
+        self._cur_q = None
 
     # -- public ---------------------------------------------------------------------------
     def warp(self, frame: np.ndarray, Q: np.ndarray, P: np.ndarray):
@@ -231,6 +245,7 @@ class Warper:
         ok = np.isfinite(Q).all(1) & np.isfinite(P).all(1)
         if not ok.any():
             raise ValueError("no usable point: every landmark pair has a NaN")
+        self._cur_q = np.where(ok[:, None], Q, np.nan)
         Q, P = Q[ok], P[ok]
         region = face_region(np.vstack([Q, P]), self.height, self.width, self.grid.level)
         self._region = region
@@ -280,6 +295,12 @@ class Warper:
                 self.stats["motion"] = motion
                 if motion is not None:
                     prev = transport_lattice(g, prev, motion)
+            elif self.motion_source == "landmarks" and self._prev_q is not None:
+                both = np.isfinite(self._prev_q).all(1) & np.isfinite(self._cur_q).all(1)
+                if both.sum() >= 3:
+                    motion = fit_similarity(self._prev_q[both], self._cur_q[both])
+                    self.stats["motion"] = motion
+                    prev = transport_lattice(g, prev, motion)
             # Only nodes whose support meets the ROI are solved for; the rest are held at
             # zero, so the state matches the picture and the smoothness term cannot creep
             # across the frame over a long shot (tssw.solver_box).
@@ -292,6 +313,7 @@ class Warper:
             self.stats["node_box"] = box
         self.psi = psi
         self._prev_gray = gray
+        self._prev_q = self._cur_q
         fit = g.evaluate(psi, P[_inside(P, g.height, g.width)])
         zin = z[_inside(P, g.height, g.width)]
         self.stats["residual_rms"] = float(np.sqrt(np.mean(np.sum((fit - zin) ** 2, axis=1))))

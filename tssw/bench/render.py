@@ -76,21 +76,20 @@ class _FlickerMeter:
 
 def flicker(input_path, mode_name, params, method, n) -> float:
     """Added flicker (grey levels) of one mode and method over the first n frames."""
-    from tssw.modes import Clip, make_mode
-    from tssw.pipeline import _loop, clip_landmarks
+    from tssw.modes import make_mode
+    from tssw.pipeline import FrameRenderer, _loop, clip_landmarks, prepare_clip
     from tssw.video import open_video
 
     seq = clip_landmarks(input_path)
     with open_video(str(input_path)) as reader:
         info = reader.info
         b = min(n, info.frame_count)
-        fh = seq.forehead if np.isfinite(seq.forehead).any() else None
-        clip = Clip(seq.points, fh, (info.height, info.width), float(info.fps))
+        clip, _ = prepare_clip(seq, (info.height, info.width), float(info.fps), method)
         mode = make_mode(mode_name, **params)
         mode.prepare(clip)
         meter = _FlickerMeter(input_path, seq, 0, b)
         try:
-            _loop(reader, meter, mode, clip, 0, b, method, 0.8, 1.0, None, None)
+            _loop(reader, meter, FrameRenderer(clip, mode, method, 0.8, 1.0), 0, b, None, None)
         finally:
             meter.close()
     return float(np.mean(meter.out_change) - np.mean(meter.in_change))

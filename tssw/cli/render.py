@@ -7,7 +7,8 @@ import threading
 from tssw.cli._progress import ProgressBar
 from tssw.errors import Cancelled
 from tssw.modes import MODE_NAMES
-from tssw.warp import DEFAULT_BETA, METHODS
+from tssw.pipeline import DEFAULT_METHOD, METHODS
+from tssw.warp import DEFAULT_BETA
 
 
 def register(subparsers) -> None:
@@ -35,7 +36,11 @@ def register(subparsers) -> None:
     p.add_argument(
         "--beta", type=float, default=DEFAULT_BETA, help=f"TSSW feature weight ({DEFAULT_BETA:g})"
     )
-    p.add_argument("--method", choices=METHODS, default="tssw")
+    p.add_argument(
+        "--method", choices=list(METHODS), default=DEFAULT_METHOD, metavar="METHOD",
+        help="how frames are warped (default %(default)s): "
+        + "; ".join(f"{k}: {v}" for k, v in METHODS.items()),
+    )  # fmt: skip
     p.add_argument("--landmarks", help="landmarks JSON of the input (default: track, cached)")
     p.add_argument("--range", dest="frame_range", help="frames A:B (end exclusive)")
     p.add_argument("--crf", type=int, default=18, help="x264 quality (18)")
@@ -88,4 +93,8 @@ def run(args) -> int:
             b.close()
     print(f"wrote {args.output}: {stats['frames']} frames ({stats['faces']} with a face) "
           f"at {stats['fps']:.1f} fps")  # fmt: skip
+    tr = stats.get("track") or {}
+    if tr:
+        print(f"face track: {tr['detected']} frames detected, {tr['bridged']} bridged, "
+              f"{tr['faded']} faded, {tr['lost']} without a face")  # fmt: skip
     return 0

@@ -35,6 +35,9 @@ class Clip:
     forehead : (T, 7, 2) float64 or None.
     size : (height, width) of the frames in pixels.
     fps : frames per second.
+    weight : (T,) float64 or None
+        Edit strength per frame in [0, 1] (fades around long gaps, see
+        :mod:`tssw.temporal.gaps`); None means full strength wherever there is a face.
 
     The clip is always the whole video (even when only a range is rendered), so frame
     indices ``t`` are the video's and a neutral frame may lie outside the rendered range.
@@ -44,6 +47,7 @@ class Clip:
     forehead: np.ndarray | None
     size: tuple[int, int]
     fps: float = 25.0
+    weight: np.ndarray | None = None
 
     @property
     def n_frames(self) -> int:

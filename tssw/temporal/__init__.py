@@ -1,0 +1,99 @@
+"""Temporal coherence of a clip's face track: smoothing, gaps, fades (and shots, identity).
+
+The render, the batch and the editor's preview do not warp with the raw detector output:
+:func:`prepare_track` turns a clip's landmark sequence into the points the modes see
+(zero-lag, face-aligned smoothing: :mod:`tssw.temporal.smooth`) and a per-frame edit
+strength that bridges short dropouts and fades the edit around longer ones
+(:mod:`tssw.temporal.gaps`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from tssw.temporal.gaps import TrackPlan, plan_track
+from tssw.temporal.localpoly import smooth_track
+from tssw.temporal.smooth import CausalSmoother, SmoothingSettings, smooth_points
+
+__all__ = [
+    "CausalSmoother",
+    "PreparedTrack",
+    "SmoothingSettings",
+    "TrackPlan",
+    "plan_track",
+    "prepare_track",
+    "smooth_points",
+    "smooth_track",
+]
+
+
+@dataclass
+class PreparedTrack:
+    """A clip's track ready for the modes.
+
+    Attributes
+    ----------
+    points : (T, 68, 2) float64, NaN where the face is lost.
+    forehead : (T, F, 2) float64 or None.
+    weight : (T,) float64 edit strength in [0, 1].
+    plan : TrackPlan
+    report : dict of counts (detected, bridged, faded, lost, runs, cuts).
+    """
+
+    points: np.ndarray
+    forehead: np.ndarray | None
+    weight: np.ndarray
+    plan: TrackPlan
+    report: dict
+
+
+def _confidence(seq) -> np.ndarray:
+    """Per-point confidence (T, 68): the tracker's per-region values when present."""
+    pc = getattr(seq, "point_confidence", None)
+    if pc is not None and np.shape(pc) == seq.points.shape[:2]:
+        return np.asarray(pc, dtype=np.float64)
+    # only a per-frame value: soft weights, never a hard drop of a whole frame
+    c = np.clip(np.asarray(seq.confidence, dtype=np.float64), 0.0, 1.0)
+    return np.repeat(np.maximum(c, 0.6)[:, None], 68, 1)
+
+
+def prepare_track(seq, fps: float, *, smooth: bool = True,
+                  settings: SmoothingSettings | None = None) -> PreparedTrack:  # fmt: skip
+    """Smooth (or not), bridge and fade a :class:`~tssw.landmarks.LandmarkSequence`.
+
+    Parameters
+    ----------
+    seq : LandmarkSequence
+        ``points`` (T, 68, 2), ``forehead`` (T, 7, 2), ``confidence``, ``corrected`` and,
+        when the tracker gave them, ``point_confidence`` (T, 68) and ``cuts``.
+    fps : float
+    smooth : bool
+        False keeps the detector's points (the research methods) but still plans fades.
+    settings : SmoothingSettings
+    """
+    points = np.asarray(seq.points, dtype=np.float64)
+    fh = getattr(seq, "forehead", None)
+    has_fh = fh is not None and np.isfinite(fh).any()
+    cuts = list(getattr(seq, "cuts", None) or [])
+    s = settings or SmoothingSettings()
+    has = np.isfinite(points).all(axis=(1, 2))
+    if not smooth:
+        plan = plan_track(has, fps, cuts, max_gap=0.0, fade=s.fade)
+        plan.bridged[:] = False
+        return PreparedTrack(points.copy(), fh.copy() if has_fh else None, plan.weight, plan,
+                             plan.report(has))  # fmt: skip
+    allp = np.concatenate([points, fh], 1) if has_fh else points
+    conf = _confidence(seq)
+    conf_all = np.concatenate([conf, np.ones((len(points), allp.shape[1] - 68))], 1)
+    out, plan = smooth_points(allp, fps, confidence=conf_all[:, :68], cuts=cuts,
+                              corrected=getattr(seq, "corrected", None), settings=s)  # fmt: skip
+    del conf_all
+    # a point the smoother could not support anywhere in its run keeps the detector's value
+    raw_ok = np.isfinite(allp)
+    hole = ~np.isfinite(out) & raw_ok
+    out[hole] = allp[hole]
+    sm = out[:, :68]
+    f = out[:, 68:] if has_fh else None
+    return PreparedTrack(sm, f, plan.weight, plan, plan.report(has))
