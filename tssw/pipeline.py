@@ -110,6 +110,7 @@ class FrameRenderer:
         self.geometric = isinstance(mode, GeometricMode)
         self._has = clip.has_face()
         self._last = None
+        self.last_field = None  # (2, H, W) backward displacement of the last warped frame
         self.times = {"targets": [], "warp": [], "composite": []}
 
     def weight(self, t: int) -> float:
@@ -149,6 +150,7 @@ class FrameRenderer:
             self.warper.reset()
         self._last = t
         w = self.weight(t)
+        self.last_field = None
         if w <= 0:
             self.warper.reset()  # the face is gone: restart from MBA when it returns
             return frame, False
@@ -160,7 +162,7 @@ class FrameRenderer:
         if self.warps:
             rows = warp_rows(len(P))
             try:
-                warped, _ = self.warper.warp(image, S[rows], P[rows])
+                warped, self.last_field = self.warper.warp(image, S[rows], P[rows])
             except ValueError:  # every target outside the frame: leave it be
                 warped = None
         t2 = time.perf_counter()

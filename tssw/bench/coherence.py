@@ -161,8 +161,9 @@ def run(args) -> dict:
     betas = [float(b) for b in args.betas.split(",")]
     methods = [f"tssw b={b:g}" for b in betas] + [f"tssw b={b:g}+mc" for b in betas]
     methods += ["mba", "mls-rigid", "mls-similarity", "tps", "mba+moving-average", "mba+one-euro"]
+    methods = ["smooth", *methods]
     if args.quick:
-        methods = ["tssw b=5", "tssw b=5+mc", "mba", "mls-similarity", "mba+one-euro"]
+        methods = ["smooth", "tssw b=5", "tssw b=5+mc", "mba", "mls-similarity", "mba+one-euro"]
     if args.methods:
         methods = args.methods.split(",")
     results = {"frames": frames, "alpha": args.alpha, "rows": []}
@@ -197,6 +198,17 @@ def run(args) -> dict:
             q66, p66 = np.delete(q, DROP, 1), np.delete(p, DROP, 1)
             rows = {}
             for name in methods:
+                if name == "smooth":  # the render's default: smoothed track, per-frame MBA
+                    from tssw.temporal import smooth_points
+
+                    qs, _ = smooth_points(q, 25.0)
+                    ps = expression_edit(qs, neutral)
+                    fields, st = run_method("mba", imgs, np.delete(qs, DROP, 1),
+                                            np.delete(ps, DROP, 1), masks, boxes,
+                                            args.alpha, 1.0, args.level)  # fmt: skip
+                    st["jitter_px"] = jitter(fields, ideal)
+                    rows[name] = st
+                    continue
                 beta = float(name.split("b=")[1].split("+")[0]) if name.startswith("tssw") else 1.0
                 fields, st = run_method(
                     name, imgs, q66, p66, masks, boxes, args.alpha, beta, args.level

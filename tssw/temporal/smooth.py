@@ -24,7 +24,7 @@ import numpy as np
 from tssw.landmarks.filters import OneEuroFilter
 from tssw.landmarks.layout import STABLE, mean_shape68
 from tssw.temporal.gaps import TrackPlan, plan_track
-from tssw.temporal.localpoly import smooth_track
+from tssw.temporal.localpoly import smooth_track_adaptive
 
 _STABLE = np.array(STABLE)
 
@@ -36,10 +36,13 @@ class SmoothingSettings:
     Attributes
     ----------
     pose_bandwidth : float
-        Gaussian sigma (frames at 25 fps; scaled with the clip's rate) of the head's
-        similarity smoothing.
+        Widest Gaussian sigma (frames at 25 fps; scaled with the clip's rate) of the head's
+        similarity smoothing; the smoother picks per frame among ``0.7 * 1.5**k`` up to it
+        (:func:`~tssw.temporal.localpoly.smooth_track_adaptive`).
     shape_bandwidth : float
         The same for the shape in face coordinates.
+    gamma : float
+        Confidence-interval width of the bandwidth choice (larger: smoother, more lag).
     max_gap, fade : float
         Seconds: longest dropout bridged; fade length around longer gaps.
     min_confidence : float
@@ -48,37 +51,42 @@ class SmoothingSettings:
         Step preservation of the shape smoother (see :func:`smooth_track`).
     """
 
-    pose_bandwidth: float = 2.0
-    shape_bandwidth: float = 4.0
+    pose_bandwidth: float = 4.0
+    shape_bandwidth: float = 12.0
     max_gap: float = 0.3
     fade: float = 0.25
     min_confidence: float = 0.5
-    edge_ratio: float = 3.0
+    gamma: float = 2.0
+
+    def bandwidths(self, widest: float, rate: float = 1.0) -> list[float]:
+        """The ladder of bandwidths up to ``widest`` (frames), scaled by the frame rate."""
+        out, h = [], 0.7
+        while h < widest * 0.999:
+            out.append(h * rate)
+            h *= 1.5
+        return [*out, widest * rate]
 
 
 def _similarities(points68, weights68):
-    """(T, 2, 3) similarities from the mean shape's STABLE points to each frame's."""
-    ref = mean_shape68()[_STABLE]
-    T = len(points68)
-    mats = np.full((T, 2, 3), np.nan)
-    rc = ref - ref.mean(0)
-    zr = rc[:, 0] + 1j * rc[:, 1]
-    for t in range(T):
-        q = points68[t, _STABLE]
-        w = weights68[t, _STABLE] * np.isfinite(q).all(1)
-        if np.count_nonzero(w > 0) < 3:
-            continue
-        q = np.where(np.isfinite(q), q, 0.0)
-        wn = w / w.sum()
-        mq, mr = wn @ q, wn @ ref
-        a = ref - mr
-        b = q - mq
-        za = a[:, 0] + 1j * a[:, 1]
-        zb = b[:, 0] + 1j * b[:, 1]
-        k = np.sum(wn * np.conj(za) * zb) / np.sum(wn * np.abs(za) ** 2)
-        rot = np.array([[k.real, -k.imag], [k.imag, k.real]])
-        mats[t] = np.hstack([rot, (mq - rot @ mr)[:, None]])
-    del zr
+    """(T, 2, 3) least-squares similarities from the mean shape's STABLE points to each
+    frame's (weighted; NaN where fewer than 3 stable points are usable)."""
+    ref = mean_shape68()[_STABLE]  # (S, 2)
+    q = points68[:, _STABLE]  # (T, S, 2)
+    w = weights68[:, _STABLE] * np.isfinite(q).all(2)
+    q = np.where(np.isfinite(q), q, 0.0)
+    ws = w.sum(1, keepdims=True)
+    usable = (np.count_nonzero(w > 0, axis=1) >= 3) & (ws[:, 0] > 0)
+    wn = w / np.where(ws > 0, ws, 1.0)
+    mq = np.einsum("ts,tsc->tc", wn, q)
+    mr = wn @ ref  # (T, 2)
+    za = (ref[None, :, 0] - mr[:, None, 0]) + 1j * (ref[None, :, 1] - mr[:, None, 1])
+    zb = (q[..., 0] - mq[:, None, 0]) + 1j * (q[..., 1] - mq[:, None, 1])
+    den = np.sum(wn * np.abs(za) ** 2, axis=1)
+    k = np.sum(wn * np.conj(za) * zb, axis=1) / np.where(den > 0, den, 1.0)
+    rot = np.stack([np.stack([k.real, -k.imag], -1), np.stack([k.imag, k.real], -1)], 1)
+    tr = mq - np.einsum("tij,tj->ti", rot, mr)
+    mats = np.concatenate([rot, tr[..., None]], 2)
+    mats[~usable] = np.nan
     return mats
 
 
@@ -149,8 +157,9 @@ def smooth_points(
         okm = np.isfinite(mats).all(axis=(1, 2))
         # pose: (a, b) and (tx, ty) as two 2-vectors
         pose = np.stack([mats[:, :, 0], mats[:, :, 2]], 1)  # (n, 2, 2)
-        pose_s = smooth_track(pose, s.pose_bandwidth * rate, okm[:, None].repeat(2, 1).astype(float),
-                              edge_ratio=s.edge_ratio)  # fmt: skip
+        pose_s = smooth_track_adaptive(pose, s.bandwidths(s.pose_bandwidth, rate),
+                                       okm[:, None].repeat(2, 1).astype(float),
+                                       gamma=s.gamma, robust_iterations=0)  # fmt: skip
         if not np.isfinite(pose_s).all():
             continue
         a_, b_ = pose_s[:, 0, 0], pose_s[:, 0, 1]
@@ -159,7 +168,8 @@ def smooth_points(
         )
         mats_f = np.where(okm[:, None, None], mats, mats_s)  # bridged frames: smoothed pose
         shape = _apply(_invert(mats_f), np.where(np.isfinite(p), p, 0.0))
-        shape_s = smooth_track(shape, s.shape_bandwidth * rate, ww, edge_ratio=s.edge_ratio)
+        shape_s = smooth_track_adaptive(shape, s.bandwidths(s.shape_bandwidth, rate), ww,
+                                        gamma=s.gamma)  # fmt: skip
         out[a:b] = _apply(mats_s, shape_s)
     return out, plan
 
