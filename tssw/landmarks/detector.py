@@ -19,6 +19,9 @@ from tssw.landmarks.confidence import shape_plausibility
 #: The HOG detector scans an 80x80 window: faces smaller than this (in the image it
 #: sees, after downscaling and upsampling) are not found.
 HOG_WINDOW = 80
+#: Smallest face (box width, pixels of the input frame) :meth:`DlibDetector.detect_fine`
+#: searches for.
+MIN_FACE = 60
 
 
 @dataclass
@@ -118,7 +121,7 @@ class DlibDetector:
         ]
 
     def detect(self, image: np.ndarray) -> list[Face]:
-        """Find frontal faces and fit their 68 points.
+        """Find frontal faces and fit their 68 points (the fast scale only).
 
         Parameters
         ----------
@@ -131,16 +134,67 @@ class DlibDetector:
         gray = to_gray(image)
         h, w = gray.shape
         scale = 1.0
-        small = gray
         if self.downscale_to is not None and max(h, w) > self.downscale_to:
             scale = self.downscale_to / max(h, w)
-            small = cv2.resize(gray, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
+        return self._detect_at(gray, scale, self.upsample)
+
+    def _detect_at(self, gray: np.ndarray, scale: float, upsample: int = 0) -> list[Face]:
+        """Scan ``gray`` resized by ``scale`` and fit the faces found at full resolution."""
+        small = gray
+        if scale != 1.0:
+            interp = cv2.INTER_AREA if scale < 1.0 else cv2.INTER_LINEAR
+            small = cv2.resize(gray, None, fx=scale, fy=scale, interpolation=interp)
         faces = []
-        for x0, y0, x1, y1, score in self._scan(small, self.upsample, self.threshold):
+        for x0, y0, x1, y1, score in self._scan(small, upsample, self.threshold):
             box = (x0 / scale, y0 / scale, x1 / scale, y1 / scale)
             pts = self._fit_gray(gray, box)
             faces.append(Face(bbox=box, points=pts, score=score))
         faces.sort(key=lambda f: -f.area)
+        return faces
+
+    def fine_scales(self, shape: tuple[int, int], min_face: float = MIN_FACE) -> list[float]:
+        """The scales :meth:`detect_fine` scans after the fast one, coarse to fine.
+
+        A scan at scale ``s`` finds faces of at least ``80 / s`` pixels (the HOG window), so
+        the last scale is ``80 / min_face`` (above 1: the frame is upsampled); the steps in
+        between double, so a face found at a coarse step costs no fine scan.
+        """
+        h, w = shape[:2]
+        s = 1.0
+        if self.downscale_to is not None and max(h, w) > self.downscale_to:
+            s = self.downscale_to / max(h, w)
+        s *= 2.0**self.upsample  # the fast scan's effective scale
+        last = HOG_WINDOW / float(min_face)
+        out = []
+        while s * 1.01 < last:
+            s = min(2.0 * s, last)
+            if last / s < 1.5:
+                s = last
+            out.append(s)
+        return out
+
+    def detect_fine(self, image: np.ndarray, min_face: float = MIN_FACE, accept=None):
+        """Search finer scales, coarse to fine, for faces the fast scale misses.
+
+        Parameters
+        ----------
+        image : (H, W, 3) uint8 BGR or (H, W) uint8 gray
+        min_face : float
+            Smallest face width, in the image's pixels, to find (the last scan upsamples the
+            image so such a face fills the 80 px HOG window).
+        accept : callable(list of Face) -> bool, or None
+            Stop at the first scale whose faces it accepts (None: any face).
+
+        Returns
+        -------
+        list of Face of the last scale scanned, largest first (empty when none was found).
+        """
+        gray = to_gray(image)
+        faces: list[Face] = []
+        for s in self.fine_scales(gray.shape, min_face):
+            faces = self._detect_at(gray, s)
+            if faces and (accept is None or accept(faces)):
+                break
         return faces
 
     def _fit_gray(self, gray: np.ndarray, bbox) -> np.ndarray:
