@@ -65,11 +65,21 @@ def run(args) -> int:
     if bar:
         bar.close()
     (save_csv if out.lower().endswith(".csv") else save_json)(seq, out)
-    found = int(seq.found.sum())
-    print(
-        f"{args.output}: {len(seq)} frames, face in {found} "
-        f"({len(seq) - found} without), track {args.track}, "
-        f"{seq.meta.get('detections')} detector runs",
-        file=sys.stderr,
-    )
+    print(summary(seq, args.output, args.track), file=sys.stderr)
     return 0
+
+
+def summary(seq, name: str, track: int = 0, low: float = 0.5) -> str:
+    """One line per clip: frames with the face, lost, re-acquisitions, cuts, and frames
+    where some point's confidence is below ``low`` (a covered part of the face)."""
+    found = seq.found
+    n_found = int(found.sum())
+    low_frames = int(((seq.point_confidence < low).any(axis=1) & found).sum())
+    cuts = ", ".join(str(k) for k in seq.cuts[:10]) + (" ..." if len(seq.cuts) > 10 else "")
+    return (
+        f"{name}: {len(seq)} frames, face in {n_found} ({len(seq) - n_found} without), "
+        f"track {track}, {seq.meta.get('reacquisitions', 0)} re-acquisitions, "
+        f"{len(seq.cuts)} cuts{f' (at {cuts})' if seq.cuts else ''}, "
+        f"{low_frames} frames with low-confidence points, "
+        f"{seq.meta.get('detections')} detector runs"
+    )

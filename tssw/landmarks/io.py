@@ -6,7 +6,13 @@ JSON (``"format": "tssw-landmarks", "version": 1``)::
      "video": {"name", "width", "height", "frame_count", "fps": "30000/1001", "content_hash"},
      "meta": {...}, "forehead_anchors": [frames whose forehead points were placed],
      "frames": [{"points": [[x, y] x 68] or null, "confidence": c, "track": id,
-                 "forehead": [[x, y] x 7] or null, "corrected": false}, ...]}
+                 "forehead": [[x, y] x 7] or null, "corrected": false,
+                 "point_confidence": [c x 68] (only where some point differs from
+                 "confidence")}, ...],
+     "cuts": [frames where a new shot starts] (optional)}
+
+A file without ``point_confidence`` (older files) gets each frame's ``confidence`` for
+every point; one without ``cuts`` has none.
 
 Coordinates are 0-based ``(x, y)`` pixels; a missing point is ``null``. ``.pts`` files use
 300-W's convention of 1-based pixels, converted on read and write. All writers go through a
@@ -71,6 +77,7 @@ def save_json(seq: LandmarkSequence, path: str) -> None:
             "track": int(seq.track_id[t]),
             "forehead": _pts_to_json(seq.forehead[t]),
             "corrected": bool(seq.corrected[t]),
+            **_point_confidence_json(seq, t),
         }
         for t in range(len(seq))
     ]
@@ -81,9 +88,35 @@ def save_json(seq: LandmarkSequence, path: str) -> None:
         "video": seq.video.to_dict(),
         "meta": seq.meta,
         "forehead_anchors": [int(k) for k in seq.forehead_anchors],
+        "cuts": [int(k) for k in seq.cuts],
         "frames": frames,
     }
     _atomic_write(path, lambda fh: json.dump(doc, fh, separators=(",", ":")))
+
+
+def _point_confidence_json(seq: LandmarkSequence, t: int) -> dict:
+    """Frame ``t``'s per-point confidence, written only where it differs from the frame's
+    confidence (most frames: the file stays small)."""
+    pc = seq.point_confidence[t]
+    if np.all(np.abs(pc - seq.confidence[t]) < 5e-4):
+        return {}
+    return {"point_confidence": [round(float(c), 3) for c in pc]}
+
+
+def _point_confidence(frames: list):
+    """(T, 68) per-point confidence from the frames, None when the file has none (older
+    files); a frame without it uses its confidence for every point."""
+    if not any("point_confidence" in f for f in frames):
+        return None
+    return np.array(
+        [
+            f["point_confidence"]
+            if f.get("point_confidence") is not None
+            else [float(f.get("confidence", 0.0))] * 68
+            for f in frames
+        ],
+        dtype=np.float64,
+    ).reshape(len(frames), 68)
 
 
 def load_json(path: str, video_info=None, video_path: str | None = None) -> LandmarkSequence:
@@ -132,6 +165,8 @@ def load_json(path: str, video_info=None, video_path: str | None = None) -> Land
             corrected=[bool(f.get("corrected", False)) for f in frames],
             meta=dict(doc.get("meta") or {}),
             forehead_anchors=[int(k) for k in doc.get("forehead_anchors", [])],
+            point_confidence=_point_confidence(frames),
+            cuts=[int(k) for k in doc.get("cuts", [])],
         )
     except (KeyError, TypeError, ValueError) as exc:
         raise LandmarkError(f"{path} is a malformed landmarks file ({exc!r})") from None

@@ -31,8 +31,9 @@ def track_video(
 
     Returns
     -------
-    LandmarkSequence with points, confidence, track ids and auto-placed forehead points
-    (placed on the first frame with a face, moved by the smoothed head pose).
+    LandmarkSequence with points, confidence, per-point confidence, track ids, shot cuts
+    and auto-placed forehead points (placed on the first frame with a face, moved by the
+    smoothed head pose); ``meta`` counts detections, re-acquisitions and identity checks.
 
     Raises
     ------
@@ -52,12 +53,18 @@ def track_video(
         meta = {
             "tool": "tssw landmarks",
             "detector": "dlib HOG frontal + shape_predictor_68_face_landmarks",
+            "identity": "dlib_face_recognition_resnet_model_v1",
             "every": every,
             "track": 0 if track is None else track,
             "one_euro": one_euro,
         }
         seq = LandmarkSequence.from_results(video, results, meta)
-    seq.meta["detections"] = tracker.stats["detections"]
-    seq.meta["frames_without_face"] = tracker.stats["lost_frames"]
+    st = tracker.stats
+    seq.meta["detections"] = st["detections"]
+    seq.meta["frames_without_face"] = st["lost_frames"]
+    seq.meta["fine_searches"] = st["fine_searches"]
+    seq.meta["reacquisitions"] = st["reacquisitions"]
+    seq.meta["identity_checks"] = st["descriptors"]
+    seq.meta["refused_other_faces"] = st["refused"]
     seq.refresh_forehead()
     return seq

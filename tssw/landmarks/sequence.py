@@ -112,6 +112,11 @@ class LandmarkSequence:
         Frames whose forehead points were placed (automatically or by hand); the other
         frames' forehead points follow the latest anchor before them
         (:func:`tssw.landmarks.forehead.propagate_forehead`).
+    point_confidence : (T, 68) float64 in [0, 1]
+        Per-point confidence, low where a face part is covered
+        (:mod:`tssw.landmarks.occlusion`); defaults to each frame's ``confidence``.
+    cuts : list of int
+        Frames where a new shot starts (frame 0 is never listed).
     """
 
     video: VideoIdentity
@@ -122,6 +127,8 @@ class LandmarkSequence:
     corrected: np.ndarray = None
     meta: dict = field(default_factory=dict)
     forehead_anchors: list = field(default_factory=list)
+    point_confidence: np.ndarray = None
+    cuts: list = field(default_factory=list)
 
     def __post_init__(self):
         self.points = np.asarray(self.points, dtype=np.float64)
@@ -141,17 +148,24 @@ class LandmarkSequence:
         self.track_id = np.asarray(self.track_id, dtype=np.int64)
         self.forehead = np.asarray(self.forehead, dtype=np.float64)
         self.corrected = np.asarray(self.corrected, dtype=bool)
+        if self.point_confidence is None:
+            self.point_confidence = np.repeat(self.confidence[:, None], 68, axis=1)
+        self.point_confidence = np.asarray(self.point_confidence, dtype=np.float64)
         for name, arr, shape in (
             ("confidence", self.confidence, (t,)),
             ("track_id", self.track_id, (t,)),
             ("forehead", self.forehead, (t, 7, 2)),
             ("corrected", self.corrected, (t,)),
+            ("point_confidence", self.point_confidence, (t, 68)),
         ):
             if arr.shape != shape:
                 raise LandmarkError(f"{name} must have shape {shape}, got {arr.shape}")
         self.forehead_anchors = sorted({int(k) for k in self.forehead_anchors})
         if any(not 0 <= k < t for k in self.forehead_anchors):
             raise LandmarkError(f"forehead anchors {self.forehead_anchors} outside 0..{t - 1}")
+        self.cuts = sorted({int(k) for k in self.cuts})
+        if any(not 0 < k < t for k in self.cuts):
+            raise LandmarkError(f"shot cuts {self.cuts} outside 1..{t - 1}")
 
     # -- editing -------------------------------------------------------------------------
     def refresh_forehead(self, method: str = "similarity", smooth: float = 1.5) -> None:
@@ -192,6 +206,7 @@ class LandmarkSequence:
         self.points[frame] = pts
         self.corrected[frame] = True
         self.confidence[frame] = 1.0 if np.isfinite(pts).all() else 0.0
+        self.point_confidence[frame] = self.confidence[frame]
         if self.track_id[frame] < 0 and np.isfinite(pts).all():
             self.track_id[frame] = int(self.meta.get("track", 0))
         if self.forehead_anchors:
@@ -236,12 +251,15 @@ class LandmarkSequence:
 
     @classmethod
     def from_results(cls, video: VideoIdentity, results, meta: dict | None = None):
-        """Collect tracker results (objects with index, points, confidence, track_id) into a
-        sequence; frames the results do not cover stay missing."""
+        """Collect tracker results (objects with index, points, confidence, track_id, and
+        optionally point_confidence and cut) into a sequence; frames the results do not
+        cover stay missing."""
         t = video.frame_count
         pts = np.full((t, 68, 2), np.nan)
         confidence = np.zeros(t)
+        point_conf = np.zeros((t, 68))
         track = np.full(t, -1)
+        cuts = []
         seen = 0
         for r in results:
             if not 0 <= r.index < t:
@@ -249,7 +267,19 @@ class LandmarkSequence:
                     f"frame {r.index} is beyond the video's {t} frames: the frame count is wrong"
                 )
             pts[r.index], confidence[r.index], track[r.index] = r.points, r.confidence, r.track_id
+            pc = getattr(r, "point_confidence", None)
+            point_conf[r.index] = r.confidence if pc is None else pc
+            if getattr(r, "cut", False) and r.index > 0:
+                cuts.append(int(r.index))
             seen += 1
         if seen != t:
             raise LandmarkError(f"tracked {seen} frames but the video has {t}")
-        return cls(video, pts, confidence, track, meta=dict(meta or {}))
+        return cls(
+            video,
+            pts,
+            confidence,
+            track,
+            meta=dict(meta or {}),
+            point_confidence=point_conf,
+            cuts=cuts,
+        )
