@@ -55,6 +55,7 @@ CANON = 160  # canonical image side, pixels
 EYES_PX = 64.0  # outer-eye-corner distance in the canonical image
 CELL = 4  # cells per side of a part's box
 SIZE = 32  # a part's box is resampled to SIZE x SIZE
+KEEP = 8  # a part's first descriptors, never forgotten
 
 _MEAN = mean_shape68()
 #: Points the canonical frame is tied to: eye corners and the nose bridge, away from the
@@ -131,10 +132,33 @@ def descriptor_distance(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.linalg.norm(a[:k] - b[:k]) + 3.0 * np.linalg.norm(a[k:] - b[k:]))
 
 
+def _distances(d: np.ndarray, mem: np.ndarray) -> np.ndarray:
+    """:func:`descriptor_distance` of ``d`` to each row of ``mem`` (n, D) at once."""
+    k = CELL * CELL * 9
+    diff = mem - d
+    return np.linalg.norm(diff[:, :k], axis=1) + 3.0 * np.linalg.norm(diff[:, k:], axis=1)
+
+
 class _Part:
+    """A ring buffer of remembered descriptors (with their frames) and accepted distances."""
+
     def __init__(self, memory: int, history: int):
-        self.memory: deque = deque(maxlen=memory)  # (frame, descriptor)
+        self.desc = np.zeros((memory, CELL * CELL * 9 + 3))
+        self.frames = np.full(memory, -(10**9))
+        self.n = 0  # descriptors stored so far (the buffer holds min(n, memory))
         self.dists: deque = deque(maxlen=history)
+
+    def remember(self, frame: int, d: np.ndarray) -> None:
+        # The first KEEP descriptors (the track's start) stay; later ones replace each other.
+        m = len(self.frames)
+        i = self.n if self.n < m else KEEP + (self.n - KEEP) % (m - KEEP)
+        self.desc[i], self.frames[i] = d, frame
+        self.n += 1
+
+    def distances(self, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Distances of ``d`` to the stored descriptors, and their frames."""
+        m = min(self.n, len(self.frames))
+        return _distances(d, self.desc[:m]), self.frames[:m]
 
 
 class RegionAppearance:
@@ -196,12 +220,14 @@ class RegionAppearance:
         if confidence <= 0 or not np.isfinite(pts).all():
             return out
         desc = part_descriptors(frame, pts)
-        dist, ratio = {}, {}
+        dist, ratio, near = {}, {}, {}
         for name, d in desc.items():
             part = self.parts[name]
-            old = [m for k, m in part.memory if self.frame - k >= self.skip]
-            if old:
-                dist[name] = min(descriptor_distance(d, m) for m in old)
+            all_d, frames = part.distances(d)
+            near[name] = float(all_d.min()) if len(all_d) else 1e9
+            old = all_d[self.frame - frames >= self.skip]
+            if len(old):
+                dist[name] = float(old.min())
                 typ = float(np.median(part.dists)) if len(part.dists) >= 3 else dist[name]
                 ratio[name] = dist[name] / max(typ, self.typical_floor)
         trust = self.frame < self.warmup or len(ratio) < len(desc)
@@ -221,7 +247,6 @@ class RegionAppearance:
             if score >= 0.8 and confidence >= 0.5 and raw_ok:
                 if name in dist:
                     part.dists.append(dist[name])
-                near = min((descriptor_distance(d, m) for _, m in part.memory), default=1e9)
-                if near > 0.05:  # keep variety, not copies of a still face
-                    part.memory.append((self.frame, d))
+                if near[name] > 0.05:  # keep variety, not copies of a still face
+                    part.remember(self.frame, d)
         return out

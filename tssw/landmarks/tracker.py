@@ -153,6 +153,13 @@ class FaceTracker:
     occlusion : bool
         Compute the per-point confidence of the chosen track (:mod:`tssw.landmarks.occlusion`);
         False reports the frame's confidence for every point.
+    fine : bool
+        Search finer scales when the fast one misses (False: the fast scale only).
+
+    Identity costs one descriptor when a track starts, one per face that appears while a
+    known track is lost, and one to check the chosen track: at a detection that restarts
+    its fit (at most every 3 frames), at a periodic detection that finds another face
+    (at most every ``every`` frames), and otherwise every ``10 * every`` frames.
     """
 
     def __init__(
@@ -171,6 +178,7 @@ class FaceTracker:
         identity: bool = True,
         cuts: bool = True,
         occlusion: bool = True,
+        fine: bool = True,
     ):
         if int(every) < 1 or int(lost_every) < 1 or int(fine_every) < 1:
             raise ValueError(f"every, lost_every and fine_every must be >= 1, got {every}")
@@ -193,6 +201,7 @@ class FaceTracker:
         self.identity = bool(identity)
         self.cuts = bool(cuts)
         self.occlusion = bool(occlusion)
+        self.fine = bool(fine)
         self._reset_stats()
 
     def _reset_stats(self) -> None:
@@ -263,7 +272,7 @@ class FaceTracker:
         """Fast detection, then the finer scales when it missed what is being looked for."""
         faces = self.detector.detect(gray)[: self.max_faces]
         self.stats["detections"] += 1
-        if index - self._last_fine < self.fine_every:
+        if not self.fine or index - self._last_fine < self.fine_every:
             return faces
         chosen = self._chosen_lost(live, lost) if self.identity else None
 
@@ -284,11 +293,12 @@ class FaceTracker:
         fine = self.detector.detect_fine(gray, self.min_face, accept=accept)[: self.max_faces]
         return fine if fine else faces
 
-    def _verify(self, frame, index: int, tr: _Track, face, restarted: bool) -> bool:
+    def _verify(self, frame, index: int, tr: _Track, face, restarted: bool, crowd: bool) -> bool:
         """False when the chosen track's detection is someone else (the track is lost)."""
         if not self.identity or tr.id != self.track_id or not tr.gallery:
             return True
-        if index - tr.verified < (3 if restarted else self.every):
+        wait = 3 if restarted else self.every if crowd else 10 * self.every
+        if index - tr.verified < wait:
             return True
         tr.verified = index
         d = self._descriptor(frame, index, face)
@@ -309,7 +319,7 @@ class FaceTracker:
             if box_iou(best.bbox, box) < 0.3:
                 continue
             restart = tr.confidence < self.min_confidence
-            if not self._verify(frame, index, tr, best, restart):
+            if not self._verify(frame, index, tr, best, restart, len(faces) > 1):
                 tr.confidence = 0.0  # someone else is there now: the chosen face is lost
                 continue
             unmatched.remove(best)
