@@ -208,3 +208,41 @@ def test_point_confidence_and_cuts_are_saved_and_old_files_load(tmp_path):
         json.dump(doc, fh)
     old = load_json(path)
     assert old.cuts == [] and np.allclose(old.point_confidence, conf[:, None])
+
+
+def _write(path, frames, rate=25):
+    import av
+
+    h, w = frames[0].shape[:2]
+    with av.open(str(path), "w") as out:
+        vs = out.add_stream("libx264", rate=rate)
+        vs.width, vs.height, vs.pix_fmt = w, h, "yuv420p"
+        for i, f in enumerate(frames):
+            frame = av.VideoFrame.from_ndarray(f, format="bgr24")
+            frame.pts = i
+            for p in vs.encode(frame):
+                out.mux(p)
+        for p in vs.encode(None):
+            out.mux(p)
+    return path
+
+
+def test_landmarks_command_reports_cuts_and_reacquisition(tmp_path, capsys):
+    from tssw.cli import main
+
+    s = sample_frames()
+    gone = [np.full_like(s[0], 128)] * 6  # the speaker leaves (a grey frame), comes back
+    frames = list(s[:30]) + gone + list(s[36:60]) + _second_shot(15)
+    clip = _write(tmp_path / "two_shots.mp4", frames)
+    out = tmp_path / "lm.json"
+    assert main(["landmarks", str(clip), "-o", str(out), "--quiet"]) == 0
+    err = capsys.readouterr().err
+    seq = load_json(str(out))
+    # The grey frames start a shot and so does the speaker's return; the LFPW shot too.
+    assert seq.cuts == [30, 36, 60]
+    assert seq.found[:30].all() and not seq.found[30:36].any() and seq.found[36:60].all()
+    assert not seq.found[60:].any()  # another person: not the chosen track
+    assert seq.meta["reacquisitions"] == 1
+    assert seq.point_confidence.shape == (75, 68)
+    assert "75 frames, face in 54 (21 without)" in err
+    assert "1 re-acquisitions, 3 cuts (at 30, 36, 60)" in err

@@ -141,8 +141,9 @@ class FaceTracker:
         While the chosen face is lost, the detector runs every this many frames (>= 1).
     fine_every : int
         The finer-scale search (:meth:`DlibDetector.detect_fine`) runs at most every this
-        many frames, when the fast scale finds nothing while no face is tracked, or finds
-        no face of the chosen person while that person is lost.
+        many frames (up to 4 times that after searches that found nothing), when the fast
+        scale finds nothing while no face is tracked, or finds no face of the chosen person
+        while that person is lost.
     min_face : float
         Smallest face, in frame pixels, the finer-scale search looks for.
     identity : bool
@@ -256,33 +257,43 @@ class FaceTracker:
         self._desc_cache.append((index, face.bbox, d))
         return d
 
-    def _chosen_lost(self, live, lost) -> _Track | None:
-        """The chosen track when it is lost and has an identity to look for."""
-        if any(t.id == self.track_id for t in live):
+    def _chosen_lost(self, strong, live, lost) -> _Track | None:
+        """The chosen track when it is lost (or its fit is failing) and has an identity to
+        look for."""
+        if any(t.id == self.track_id for t in strong):
             return None
-        tr = lost.get(self.track_id)
+        tr = next((t for t in live if t.id == self.track_id), None) or lost.get(self.track_id)
         return tr if tr is not None and tr.gallery else None
 
-    def _free(self, faces, live) -> list:
-        """Detections that no live track's box overlaps: candidates for a returning face."""
-        boxes = [t.box() for t in live]
+    @staticmethod
+    def _free(faces, tracks) -> list:
+        """Detections that no given track's box overlaps: candidates for a returning face."""
+        boxes = [t.box() for t in tracks]
         return [f for f in faces if all(box_iou(f.bbox, b) < 0.3 for b in boxes)]
 
     def _search(self, gray, frame, index: int, live, lost) -> list:
-        """Fast detection, then the finer scales when it missed what is being looked for."""
+        """Fast detection, then the finer scales when it missed what is being looked for.
+
+        The finer search runs when the fast scale found nothing while no fit is holding, or
+        found no face of the chosen person while that person is lost. A search that finds
+        nothing doubles the wait before the next (``fine_every`` up to 4 times that), so a
+        long stretch without a face stays cheap in large frames.
+        """
         faces = self.detector.detect(gray)[: self.max_faces]
         self.stats["detections"] += 1
-        if not self.fine or index - self._last_fine < self.fine_every:
+        if not self.fine or index - self._last_fine < self._fine_wait:
             return faces
-        chosen = self._chosen_lost(live, lost) if self.identity else None
+        strong = [t for t in live if t.confidence >= self.min_confidence]
+        chosen = self._chosen_lost(strong, live, lost) if self.identity else None
+        others = [t for t in strong if t.id != self.track_id]
 
         def has_chosen(fs):
             return any(
                 chosen.gallery.distance(self._descriptor(frame, index, f)) < ident.SAME_PERSON
-                for f in self._free(fs, live)
+                for f in self._free(fs, others)
             )
 
-        if not faces and not live:
+        if not faces and not strong:
             accept = has_chosen if chosen is not None else None
         elif chosen is not None and not has_chosen(faces):
             accept = has_chosen
@@ -291,6 +302,10 @@ class FaceTracker:
         self._last_fine = index
         self.stats["fine_searches"] += 1
         fine = self.detector.detect_fine(gray, self.min_face, accept=accept)[: self.max_faces]
+        found = fine and (accept is None or accept(fine))
+        self._fine_wait = (
+            self.fine_every if found else min(2 * self._fine_wait, 4 * self.fine_every)
+        )
         return fine if fine else faces
 
     def _verify(self, frame, index: int, tr: _Track, face, restarted: bool, crowd: bool) -> bool:
@@ -400,6 +415,7 @@ class FaceTracker:
         next_id = [0]
         last_detection = -(10**9)
         self._last_fine = -(10**9)
+        self._fine_wait = self.fine_every
         self._desc_cache = []
         self._seen = self._present = False
         shots = ShotDetector() if self.cuts else None
