@@ -51,6 +51,7 @@ def _render(path, out, spec, seq, frame_range, emitter, cancel):
             path, out, spec.mode, mode_kwargs(spec.mode, dict(spec.mode_params)),
             landmarks=tmp, method=spec.method, alpha=spec.alpha, beta=spec.beta,
             frame_range=frame_range, progress=emitter.progress.emit, cancel=cancel,
+            overwrite=True,  # the save dialog asked before replacing
         )  # fmt: skip
     finally:
         os.unlink(tmp)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tests._render_data import SAMPLE, FrameList, sample_frames, write_clip
-from tssw.errors import Cancelled, LandmarkError, VideoError
+from tssw.errors import Cancelled, LandmarkError, OutputError, VideoError
 from tssw.modes import Clip, make_mode
 from tssw.pipeline import _loop, clip_landmarks, render
 
@@ -100,15 +100,15 @@ def test_render_writes_range_with_audio(tmp_path, seq):
 
 
 def test_bad_input_fails_before_work(tmp_path, seq):
-    with pytest.raises(VideoError, match="overwrite the input"):
-        render(SAMPLE, SAMPLE, "expression")
+    with pytest.raises(OutputError, match="overwrite the input"):
+        render(SAMPLE, SAMPLE, "expression", overwrite=True)
     with pytest.raises(ValueError, match="^c must be in"):
         render(SAMPLE, tmp_path / "o.mp4", "expression", {"c": 4})
     with pytest.raises(ValueError, match="range"):
         render(SAMPLE, tmp_path / "o.mp4", "expression", frame_range="50:500")
     blocker = tmp_path / "file.txt"
     blocker.write_text("x")
-    with pytest.raises(VideoError, match="cannot create the output folder"):
+    with pytest.raises(OutputError, match="cannot create the output folder"):
         render(SAMPLE, blocker / "o.mp4", "expression")
     with pytest.raises(VideoError, match="no such file"):
         render(tmp_path / "missing.mp4", tmp_path / "o.mp4", "expression")

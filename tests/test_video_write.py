@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from tests.video_clips import SAMPLE, make_clip, pattern_frame, stream_seconds
-from tssw.errors import Cancelled, VideoError
+from tssw.errors import Cancelled, OutputError
 from tssw.video import VideoWriter, open_video, transcode
 
 
@@ -120,14 +120,12 @@ def test_exception_inside_writer_and_abort_leave_no_file(tmp_path):
 def test_refuses_to_overwrite_the_input_and_bad_folders(tmp_path):
     src = make_clip(tmp_path / "in.mp4", n=5)
     before = src.read_bytes()
-    with pytest.raises(VideoError, match="overwrite the input"):
+    with pytest.raises(OutputError, match="overwrite the input"):
         VideoWriter(src, 160, 128, 25, audio_source=src)
-    with pytest.raises(VideoError, match="overwrite the input"):
-        transcode(src, src)
+    with pytest.raises(OutputError, match="overwrite the input"):
+        transcode(src, src, overwrite=True)
     assert src.read_bytes() == before
-    with pytest.raises(VideoError, match="does not exist"):
-        VideoWriter(tmp_path / "missing" / "out.mp4", 160, 128, 25)
-    with pytest.raises(VideoError, match="does not exist"):
+    with pytest.raises(OutputError, match="cannot create the output folder"):
         VideoWriter(src / "out.mp4", 160, 128, 25)  # "folder" is a file
     with pytest.raises(ValueError, match="preset"):
         VideoWriter(tmp_path / "o.mp4", 160, 128, 25, preset="warp9")

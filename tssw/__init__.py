@@ -18,11 +18,31 @@ from threadpoolctl import threadpool_limits  # noqa: E402
 
 threadpool_limits(_BLAS_THREADS, user_api="blas")
 
-from tssw.errors import Cancelled, LandmarkError, TsswError, VideoError
-from tssw.lattice import LatticeGrid, bspline_basis
-from tssw.mba import mba
-from tssw.solver import StepInfo, tssw_energy, tssw_step
-from tssw.warp import DEFAULT_ALPHA, DEFAULT_BETA, METHODS, Warper
+from tssw.errors import Cancelled, LandmarkError, TsswError, VideoError  # noqa: E402
+
+# The numeric parts load on first use, so ``import tssw.cli`` is quick and a Ctrl-C while
+# the command line starts up lands inside its handler (exit 130, no traceback).
+_LAZY = {
+    "LatticeGrid": "tssw.lattice",
+    "bspline_basis": "tssw.lattice",
+    "mba": "tssw.mba",
+    "StepInfo": "tssw.solver",
+    "tssw_energy": "tssw.solver",
+    "tssw_step": "tssw.solver",
+    "DEFAULT_ALPHA": "tssw.warp",
+    "DEFAULT_BETA": "tssw.warp",
+    "METHODS": "tssw.warp",
+    "Warper": "tssw.warp",
+}
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'tssw' has no attribute {name!r}")
+
 
 __all__ = [
     "Cancelled",

@@ -15,3 +15,7 @@ class LandmarkError(TsswError):
 
 class Cancelled(TsswError):
     """Long work was cancelled by the user; partial outputs were removed."""
+
+
+class OutputError(TsswError):
+    """An output cannot or may not be written (exists, is an input, bad name or folder)."""

@@ -1,33 +1,37 @@
 """Render a clip: frames -> landmarks -> mode -> warper -> composite -> encoder.
 
-Landmarks are tracked once per clip and cached (JSON files in ``$TSSW_CACHE`` or
-``~/.cache/tssw/landmarks``, keyed by the file's content hash), or read from a file the
-user gives. Rendering streams: one thread decodes, the calling thread solves and
-composites, the writer's thread encodes, so memory stays flat in the clip's length.
+Landmarks are tracked once per clip and cached (:mod:`tssw.landmarks.cache`: JSON files in
+``$TSSW_CACHE`` or ``~/.cache/tssw/landmarks``, keyed by the whole file's BLAKE3 hash), or
+read from a file the user gives. Rendering streams: one thread decodes, the calling thread
+solves and composites, the writer's thread encodes, so memory stays flat in the clip's length.
 Frames without a face are copied unchanged and the warper restarts from MBA when the face
-comes back. The output is written under a temporary name and renamed when complete; a
-failure or a cancel leaves nothing behind.
+comes back; a clip with no face at all is copied through with a warning, whatever the mode.
+Every output frame keeps its input frame's time (variable frame rates stay variable, so
+picture and sound stay together). The output is checked and written as
+:mod:`tssw.outputs` says: never over an input, an existing file only with
+``overwrite=True``, under a temporary name renamed when complete; a failure or a cancel
+leaves nothing behind.
 """
 
 from __future__ import annotations
 
 import contextlib
-import os
 import time
 from pathlib import Path
 
 import numpy as np
 
-from tssw.errors import Cancelled, LandmarkError, VideoError
+from tssw.errors import Cancelled
 from tssw.modes import Clip, make_mode, warp_rows
 from tssw.video.transcoder import read_ahead
 from tssw.warp import DEFAULT_BETA, METHODS, Warper
 
 
 def cache_dir() -> Path:
-    """Folder of cached landmark files."""
-    env = os.environ.get("TSSW_CACHE")
-    return Path(env) if env else Path.home() / ".cache" / "tssw" / "landmarks"
+    """Folder of cached landmark files (see :mod:`tssw.landmarks.cache`)."""
+    from tssw.landmarks.cache import cache_dir as folder
+
+    return folder()
 
 
 def clip_landmarks(path, *, landmarks=None, progress=None, cancel=None, use_cache=True):
@@ -41,9 +45,8 @@ def clip_landmarks(path, *, landmarks=None, progress=None, cancel=None, use_cach
     ------
     LandmarkError when the given file belongs to another video; VideoError for bad video.
     """
-    from tssw.landmarks import io
+    from tssw.landmarks import cache, io
     from tssw.landmarks.pipeline import track_video
-    from tssw.landmarks.sequence import VideoIdentity
     from tssw.video import open_video
 
     path = str(path)
@@ -51,22 +54,14 @@ def clip_landmarks(path, *, landmarks=None, progress=None, cancel=None, use_cach
         info = reader.info
     if landmarks is not None:
         return io.load_json(str(landmarks), info, path)
-    identity = VideoIdentity.from_info(info, path)
-    key = (identity.content_hash or "nohash").split(":")[-1][:24]
-    cached = cache_dir() / f"{key}-{identity.frame_count}.json"
-    if use_cache and cached.is_file():
-        try:
-            return io.load_json(str(cached), info, path)
-        except LandmarkError:
-            pass  # a stale or damaged cache entry is simply recomputed
+    key = cache.source_key(path) if use_cache else None
+    seq = cache.load(path, info, key) if use_cache else None
+    if seq is not None:
+        return seq
     # The same tracking as `tssw landmarks` (forehead points and their anchors included).
     seq = track_video(path, progress=progress, cancel=cancel)
     if use_cache:
-        try:
-            cached.parent.mkdir(parents=True, exist_ok=True)
-            io.save_json(seq, str(cached))
-        except OSError:
-            pass  # a read-only home only costs a re-track next time
+        cache.store(seq, key)
     return seq
 
 
@@ -90,25 +85,6 @@ def parse_range(text: str | None, n_frames: int) -> tuple[int, int]:
     return int(a), int(b)
 
 
-def check_output(input_path, output_path) -> str:
-    """Refuse writing over the input or to an impossible place; create the folder."""
-    out = os.path.abspath(str(output_path))
-    if os.path.exists(out) and os.path.samefile(out, str(input_path)):
-        raise VideoError(f"{output_path}: the output would overwrite the input")
-    if os.path.abspath(str(input_path)) == out:
-        raise VideoError(f"{output_path}: the output would overwrite the input")
-    if not out.lower().endswith((".mp4", ".m4v", ".mov")):
-        raise ValueError(f"output must be an .mp4 file, got {output_path}")
-    folder = os.path.dirname(out)
-    try:
-        os.makedirs(folder, exist_ok=True)
-    except OSError as exc:
-        raise VideoError(f"{folder}: cannot create the output folder ({exc.strerror})") from None
-    if not os.access(folder, os.W_OK):
-        raise VideoError(f"{folder}: output folder is not writable")
-    return out
-
-
 def render(
     input_path,
     output_path,
@@ -125,12 +101,14 @@ def render(
     crf: int = 18,
     preset: str = "veryfast",
     landmark_progress=None,
+    overwrite: bool = False,
 ) -> dict:
     """Render an edited copy of a video.
 
     Parameters
     ----------
-    input_path, output_path : str or Path (the output is an .mp4; its folder is created).
+    input_path : str or Path: a video file, an image, a folder of images or a pattern.
+    output_path : str or Path: an .mp4/.m4v/.mov; its folder is created.
     mode : a mode name (see :data:`tssw.modes.MODE_NAMES`) or a built mode object.
     params : keyword parameters of the mode when ``mode`` is a name.
     landmarks : a landmarks JSON file for the input, or None to track (cached).
@@ -139,39 +117,48 @@ def render(
     progress : callable(done, total) for rendered frames; ``landmark_progress`` likewise
         for tracking.
     cancel : object with ``is_set()``; when set the render stops and raises Cancelled.
+    overwrite : replace an existing ``output_path`` (otherwise OutputError).
 
     Returns
     -------
-    dict with ``frames``, ``faces`` (frames edited), ``seconds``, ``fps`` and per-stage
-    median milliseconds (``ms_targets``, ``ms_warp``, ``ms_composite``).
+    dict with ``frames``, ``faces`` (frames edited), ``seconds``, ``fps``, per-stage
+    median milliseconds (``ms_targets``, ``ms_warp``, ``ms_composite``) and ``warnings``
+    (one-line texts, e.g. a clip without a face copied through).
     """
     from tssw.video import VideoWriter, open_video
 
     if method not in METHODS:
         raise ValueError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
-    if not os.path.isfile(str(input_path)):
-        raise VideoError(f"{input_path}: no such file")
-    out = check_output(input_path, output_path)
+    from tssw.outputs import check_output
+
     mode = make_mode(mode, **(params or {})) if isinstance(mode, str) else mode
+    mp = getattr(mode, "params", None)
+    inputs = [str(input_path), *getattr(mode, "source_paths", ())]
+    inputs += [getattr(mp, k) for k in ("template", "training_set") if getattr(mp, k, None)]
     with open_video(str(input_path)) as reader:
         info = reader.info
+        out = check_output(output_path, "video", inputs=inputs, overwrite=overwrite)
         a, b = parse_range(frame_range, info.frame_count)
         Warper(info.height, info.width, alpha=alpha, beta=beta, method=method)  # validates
         for src in getattr(mode, "source_paths", ()):
-            check_output(src, output_path)  # never overwrite a source clip either
             mode.attach_landmarks(src, clip_landmarks(src, progress=landmark_progress,
                                                       cancel=cancel))  # fmt: skip
         seq = clip_landmarks(input_path, landmarks=landmarks, progress=landmark_progress,
                              cancel=cancel)  # fmt: skip
         forehead = seq.forehead if np.isfinite(seq.forehead).any() else None
         clip = Clip(seq.points, forehead, (info.height, info.width), float(info.fps))
+        warnings = []
+        if not seq.found[a:b].any():  # nothing to edit: copy through, whatever the mode
+            warnings.append(f"no face found in frames {a}:{b}; the clip is copied unchanged")
+            mode = _CopyThrough()
         mode.prepare(clip)
         ts = reader.timestamps()
-        t1 = ts[b - 1] + 1.0 / float(info.fps)
+        t1 = ts[b - 1] + (ts[b] - ts[b - 1] if b < len(ts) else 1.0 / float(info.fps))
         writer = VideoWriter(
             out, info.width, info.height, info.fps, crf=crf, preset=preset,
             audio_source=str(input_path) if info.has_audio else None,
             audio_range=(float(ts[a]), float(t1)), input_path=str(input_path),
+            timestamps=ts[a:b] if info.variable_frame_rate else None, overwrite=True,
         )  # fmt: skip
         t_start = time.perf_counter()
         try:
@@ -186,7 +173,17 @@ def render(
     # End to end includes the encoder's tail (flushed at close).
     stats["seconds"] = time.perf_counter() - t_start
     stats["fps"] = stats["frames"] / max(stats["seconds"], 1e-9)
+    stats["warnings"] = warnings
     return stats
+
+
+class _CopyThrough:
+    """The mode of a range without a face: nothing to prepare, no frame is edited."""
+
+    warps = False
+
+    def prepare(self, clip) -> None:
+        pass
 
 
 def _loop(reader, writer, mode, clip, a, b, method, alpha, beta, progress, cancel) -> dict:

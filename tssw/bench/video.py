@@ -70,7 +70,10 @@ def _fetch_times(path, fetches: int, seed: int = 0) -> dict:
 
 def _transcode_fps(path, dst, preset: str, threaded: bool, decode_thread: bool) -> float:
     t = time.perf_counter()
-    res = transcode(path, dst, preset=preset, threaded=threaded, decode_thread=decode_thread)
+    # dst is a scratch file, written again for every configuration
+    res = transcode(
+        path, dst, preset=preset, threaded=threaded, decode_thread=decode_thread, overwrite=True
+    )
     return res["frames"] / (time.perf_counter() - t)
 
 

@@ -6,7 +6,8 @@ default takes the parsed namespace and returns an exit code. Modules are found
 by name, so adding a command never edits this file.
 
 Exit codes (for scripts): 0 success, 1 failure (bad input, a message was
-printed), 2 usage error, 130 cancelled by Ctrl-C.
+printed), 2 usage error, 130 cancelled by Ctrl-C, 143 stopped by SIGTERM. Either way
+nothing half-written is left behind (see :mod:`tssw.outputs`).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ EXIT_OK = 0
 EXIT_FAILURE = 1
 EXIT_USAGE = 2
 EXIT_CANCELLED = 130
+EXIT_TERMINATED = 143
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -40,22 +42,39 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; return the process exit code."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if not getattr(args, "func", None):
-        parser.print_help()
-        return EXIT_USAGE
+    import signal
+
+    from tssw import outputs
+
+    previous = outputs.handle_sigterm()
+    command = "tssw"
     try:
+        parser = build_parser()  # imports every command: Ctrl-C here is a cancel too
+        args = parser.parse_args(argv)
+        if not getattr(args, "func", None):
+            parser.print_help()
+            return EXIT_USAGE
+        command = f"tssw {args.command}"
         return int(args.func(args) or 0)
+    except outputs.Terminated:
+        print("\nterminated; nothing was written", file=sys.stderr)
+        return EXIT_TERMINATED
     except KeyboardInterrupt:
         print("\ncancelled", file=sys.stderr)
         return EXIT_CANCELLED
     except TsswError as exc:
-        print(f"tssw {args.command}: error: {exc}", file=sys.stderr)
+        print(f"{command}: error: {exc}", file=sys.stderr)
         return EXIT_FAILURE
     except (FileNotFoundError, PermissionError, IsADirectoryError, ValueError) as exc:
-        print(f"tssw {args.command}: error: {exc}", file=sys.stderr)
+        print(f"{command}: error: {exc}", file=sys.stderr)
         return EXIT_FAILURE
+    except OSError as exc:  # disk full, name too long, I/O error: one line
+        print(f"{command}: error: {outputs.describe_os_error(exc)}", file=sys.stderr)
+        return EXIT_FAILURE
+    finally:
+        outputs.discard_all()
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -2,10 +2,7 @@
 
 from __future__ import annotations
 
-import os
 import sys
-
-from tssw.errors import TsswError
 
 
 def register(subparsers) -> None:
@@ -19,6 +16,7 @@ def register(subparsers) -> None:
     )
     p.add_argument("video", help="video file, image, folder of images or pattern")
     p.add_argument("-o", "--output", required=True, help="output .json (or .csv) file")
+    p.add_argument("-y", "--overwrite", action="store_true", help="replace the output if it exists")
     p.add_argument(
         "--every", type=int, default=30, metavar="N", help="run the detector every N frames"
     )
@@ -39,16 +37,15 @@ def run(args) -> int:
     from tssw.cli._progress import ProgressBar
     from tssw.landmarks.io import save_csv, save_json
     from tssw.landmarks.pipeline import track_video
+    from tssw.outputs import check_output
 
     if args.every < 1:
         raise ValueError(f"--every must be at least 1, got {args.every}")
     if args.track < 0:
         raise ValueError(f"--track must be 0 or more, got {args.track}")
-    out = os.path.abspath(args.output)
-    if os.path.exists(args.video) and os.path.exists(out) and os.path.samefile(args.video, out):
-        raise TsswError("the output would overwrite the input video")
-    if not os.path.isdir(os.path.dirname(out)):
-        raise TsswError(f"output folder does not exist: {os.path.dirname(out)}")
+    # Up front, before minutes of tracking: never an input frame, never an existing file
+    # without --overwrite, a .json/.csv name in a writable folder.
+    out = check_output(args.output, "landmarks", inputs=[args.video], overwrite=args.overwrite)
     bar = None if args.quiet else ProgressBar(None, label="landmarks")
     try:
         seq = track_video(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 import threading
 
 from tssw.cli._progress import ProgressBar
@@ -17,8 +18,9 @@ def register(subparsers) -> None:
         description="Edit every frame of a clip with one mode and write an H.264 MP4 with "
         "the input's audio. Landmarks are tracked once and cached.",
     )
-    p.add_argument("input", help="input video")
+    p.add_argument("input", help="input video, image, folder of images or pattern")
     p.add_argument("-o", "--output", required=True, help="output .mp4 (folder is created)")
+    p.add_argument("-y", "--overwrite", action="store_true", help="replace the output if it exists")
     p.add_argument("--mode", required=True, choices=MODE_NAMES)
     p.add_argument("--c", type=float, default=1.3, help="expression factor in (0, 3] (1.3)")
     p.add_argument("--neutral", type=int, help="neutral frame (expression, beauty)")
@@ -77,6 +79,7 @@ def run(args) -> int:
             landmarks=args.landmarks, method=args.method, alpha=args.alpha, beta=args.beta,
             frame_range=args.frame_range, progress=bar("render"),
             landmark_progress=bar("landmarks"), cancel=cancel, crf=args.crf,
+            overwrite=args.overwrite,
         )  # fmt: skip
     except KeyboardInterrupt:
         cancel.set()
@@ -86,6 +89,8 @@ def run(args) -> int:
     finally:
         for b in bars.values():
             b.close()
+    for text in stats.get("warnings", ()):
+        print(f"tssw render: warning: {text}", file=sys.stderr)
     print(f"wrote {args.output}: {stats['frames']} frames ({stats['faces']} with a face) "
           f"at {stats['fps']:.1f} fps")  # fmt: skip
     return 0

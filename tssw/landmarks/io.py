@@ -19,7 +19,6 @@ import csv
 import json
 import math
 import os
-import tempfile
 
 import numpy as np
 
@@ -31,20 +30,16 @@ VERSION = 1
 
 
 def _atomic_write(path: str, write) -> None:
-    """Call ``write(file)`` on a temporary file next to ``path``, then rename it over."""
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=os.path.basename(path), dir=folder)
-    try:
-        with os.fdopen(fd, "w", newline="", encoding="utf-8") as fh:
+    """Call ``write(file)`` on a temporary file next to ``path``, then rename it over.
+
+    The caller checked ``path`` (:func:`tssw.outputs.check_output`); a write failure
+    (disk full...) is an OutputError with one line and leaves nothing behind.
+    """
+    from tssw.outputs import atomic_output
+
+    with atomic_output(path, "landmarks", checked=True) as tmp:
+        with open(tmp, "w", newline="", encoding="utf-8") as fh:
             write(fh)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the usual file mode
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def _pts_to_json(pts: np.ndarray):

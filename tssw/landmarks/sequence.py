@@ -1,8 +1,8 @@
 """A video's landmark track: :class:`LandmarkSequence` and the identity of its video.
 
 A sequence remembers which video it belongs to (name, size, frame count, exact rate and a
-content hash of the file's first MiB plus its size), so a landmarks file is never applied to
-the wrong clip: :meth:`LandmarkSequence.validate_for` says what does not match.
+BLAKE3 hash of the whole file), so a landmarks file is never applied to the wrong clip:
+:meth:`LandmarkSequence.validate_for` says what does not match.
 """
 
 from __future__ import annotations
@@ -17,15 +17,41 @@ import numpy as np
 from tssw.errors import LandmarkError
 
 HASH_BYTES = 1 << 20
+_CHUNK = 8 << 20
+_memo: dict = {}  # (path, size, mtime_ns, inode) -> digest: a file is hashed once per process
 
 
 def file_hash(path: str) -> str:
-    """``sha256:<hex>`` of the file's size and first MiB: cheap, and unique in practice."""
+    """``blake3:<hex>`` of the whole file (it streams at GB/s, several threads)."""
+    import blake3
+
+    st = os.stat(path)
+    memo_key = (os.path.realpath(path), st.st_size, st.st_mtime_ns, st.st_ino)
+    if memo_key in _memo:
+        return _memo[memo_key]
+    h = blake3.blake3(max_threads=blake3.blake3.AUTO)
+    with open(path, "rb") as fh:
+        while chunk := fh.read(_CHUNK):
+            h.update(chunk)
+    digest = "blake3:" + h.hexdigest()
+    _memo[memo_key] = digest
+    return digest
+
+
+def legacy_file_hash(path: str) -> str:
+    """The first versions' ``sha256:`` of the size and first MiB (older files carry it)."""
     h = hashlib.sha256()
     h.update(str(os.path.getsize(path)).encode())
     with open(path, "rb") as fh:
         h.update(fh.read(HASH_BYTES))
     return "sha256:" + h.hexdigest()
+
+
+def same_content(path: str, digest: str) -> bool:
+    """True if the file at ``path`` has ``digest`` (either hash kind)."""
+    if digest.startswith("sha256:"):
+        return legacy_file_hash(path) == digest
+    return file_hash(path) == digest
 
 
 @dataclass(frozen=True)
@@ -43,7 +69,7 @@ class VideoIdentity:
     fps : Fraction
         Exact frame rate (e.g. 30000/1001).
     content_hash : str or None
-        :func:`file_hash` of the file, None when unknown (e.g. built from frames in memory).
+        :func:`file_hash` of the file (``sha256:`` in files of the first versions), None when unknown (e.g. built from frames in memory).
     """
 
     name: str
@@ -228,7 +254,12 @@ class LandmarkSequence:
                 f"this video is {int(video_info.width)}x{int(video_info.height)}"
             )
         path = path or getattr(video_info, "path", None)
-        if v.content_hash and path and os.path.isfile(path) and file_hash(path) != v.content_hash:
+        if (
+            v.content_hash
+            and path
+            and os.path.isfile(path)
+            and not same_content(path, str(v.content_hash))
+        ):
             why.append(f"the file content differs from the video it was made for ({v.name!r})")
         if why:
             target = os.path.basename(path) if path else "this video"

@@ -24,12 +24,17 @@ _PATTERN = re.compile(r"%(0?\d*)d")
 
 
 def is_image_path(path: str) -> bool:
-    """Return True if ``path`` names a still, a folder of images or a printf pattern."""
+    """Return True if ``path`` names a still, a folder of images or a printf pattern.
+
+    An existing file is what it is: ``my%20dog.mp4`` is a video, not a pattern.
+    """
     p = str(path)
-    if _PATTERN.search(os.path.basename(p)):
-        return True
+    if os.path.isfile(p):
+        return p.lower().endswith(IMAGE_EXTENSIONS)
     if os.path.isdir(p):
         return bool(_folder_files(p))
+    if _PATTERN.search(os.path.basename(p)):
+        return True
     return p.lower().endswith(IMAGE_EXTENSIONS)
 
 
@@ -81,7 +86,7 @@ class ImageSequenceReader:
 
     def __init__(self, path: str, fps=25):
         self.path = str(path)
-        if _PATTERN.search(os.path.basename(self.path)):
+        if not os.path.isfile(self.path) and _PATTERN.search(os.path.basename(self.path)):
             files = _pattern_files(self.path)
             if not files:
                 raise VideoError(f"{self.path}: no image matches this pattern")

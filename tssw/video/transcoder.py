@@ -27,6 +27,7 @@ def transcode(
     preset: str = "medium",
     threaded: bool = True,
     decode_thread: bool = True,
+    overwrite: bool = False,
 ) -> dict:
     """Re-encode frames ``start <= i < stop`` of ``src`` into ``dst`` with the matching audio.
 
@@ -42,6 +43,8 @@ def transcode(
         When set, the export stops, its temporary file is deleted and Cancelled is raised.
     threaded, decode_thread : bool
         Encode on the writer's worker thread / decode on a separate thread.
+    overwrite : bool
+        Replace an existing ``dst`` (refused otherwise, see :mod:`tssw.outputs`).
 
     Returns
     -------
@@ -76,7 +79,8 @@ def transcode(
             preset=preset,
             timestamps=ts[start:stop] if vfr else None,
             threaded=threaded,
-            input_path=None if info.is_still else src,
+            input_path=src,
+            overwrite=overwrite,
         )
         with writer:
             frames = reader.frames(start, stop)

@@ -9,16 +9,17 @@ bounded queue, so the caller (decoding, warping) and libx264 overlap.
 
 from __future__ import annotations
 
+import errno
 import os
 import queue
 import threading
-import uuid
 from fractions import Fraction
 
 import av
 import numpy as np
 
-from tssw.errors import VideoError
+from tssw import outputs
+from tssw.errors import OutputError, VideoError
 from tssw.video.audio import AudioCarrier
 
 #: H.264 encoders in order of preference; the first one that opens is used.
@@ -30,10 +31,7 @@ X264_PRESETS = (
 _STOP = object()
 
 
-def _same_file(a: str, b: str) -> bool:
-    if os.path.exists(a) and os.path.exists(b):
-        return os.path.samefile(a, b)
-    return os.path.realpath(a) == os.path.realpath(b)
+_FULL = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
 
 
 class VideoWriter:
@@ -42,7 +40,8 @@ class VideoWriter:
     Parameters
     ----------
     path : str
-        Output ``.mp4``; written as a hidden temporary in the same folder, renamed at close.
+        Output ``.mp4``; checked and written as :mod:`tssw.outputs` says (a hidden
+        temporary in the same folder, renamed at close, deleted on failure).
     width, height : int
         Frame size. Odd sizes are padded by one replicated row/column (yuv420p needs even);
         ``output_size`` says what was written.
@@ -64,6 +63,8 @@ class VideoWriter:
         Encode on a worker thread (bounded queue of ``queue_size`` frames).
     input_path : str, optional
         The video being edited: writing over it is refused, like ``audio_source``.
+    overwrite : bool
+        Replace an existing ``path`` (refused otherwise).
     keyframe_seconds : float
         At most this many seconds between keyframes (x264's default is 250 frames), so an
         edited clip reopened in the editor scrubs fast: a random frame decodes from the
@@ -86,6 +87,7 @@ class VideoWriter:
         queue_size: int = 8,
         input_path=None,
         keyframe_seconds: float = 1.0,
+        overwrite: bool = False,
     ):
         self.path = os.path.abspath(str(path))
         self.keyframe_seconds = float(keyframe_seconds)
@@ -101,19 +103,11 @@ class VideoWriter:
             raise ValueError(f"crf must be within 0..51, got {crf}")
         if preset not in X264_PRESETS:
             raise ValueError(f"unknown preset {preset!r}; use one of {', '.join(X264_PRESETS)}")
-        for other in (audio_source, input_path):
-            if other is not None and _same_file(self.path, str(other)):
-                raise VideoError(f"{self.path}: the output would overwrite the input")
-        folder = os.path.dirname(self.path)
-        if not os.path.isdir(folder):
-            raise VideoError(f"{folder}: output folder does not exist")
-        if os.path.isdir(self.path):
-            raise VideoError(f"{self.path}: is a folder")
-        if not os.access(folder, os.W_OK):
-            raise VideoError(f"{folder}: output folder is not writable")
+        self.path = outputs.check_output(
+            self.path, "video", inputs=(audio_source, input_path), overwrite=overwrite
+        )
         self.timestamps = None if timestamps is None else np.asarray(timestamps, np.float64)
-        name = os.path.basename(self.path)
-        self.temp_path = os.path.join(folder, f".{name}.{uuid.uuid4().hex[:8]}.part")
+        self.temp_path = outputs.temp_path(self.path)
         self.output_size = (self.width + self.width % 2, self.height + self.height % 2)
         self.frames_written = 0
         self._error: BaseException | None = None
@@ -121,6 +115,7 @@ class VideoWriter:
         try:
             self._container = av.open(self.temp_path, "w", format="mp4")
         except (av.error.FFmpegError, OSError) as exc:
+            outputs.discard(self.temp_path)
             raise VideoError(f"{self.path}: cannot create the output: {exc}") from None
         try:
             self._stream = self._add_video_stream(int(crf), preset)
@@ -230,6 +225,8 @@ class VideoWriter:
     def _raise_worker_error(self) -> None:
         if self._error is not None:
             exc = self._error
+            if getattr(exc, "errno", None) in _FULL:
+                raise OutputError(outputs.describe_os_error(exc, self.path)) from None
             if isinstance(exc, av.error.FFmpegError | OSError):
                 raise VideoError(f"{self.path}: encoding failed: {exc}") from exc
             raise exc
@@ -255,8 +252,13 @@ class VideoWriter:
             if self.audio is not None:
                 self.audio.finish()
             self._container.close()
-            os.replace(self.temp_path, self.path)
+            outputs.commit(self.temp_path, self.path)
             self._closed = True
+        except OSError as exc:  # disk full while flushing: one line, nothing left
+            self.abort()
+            if exc.errno in _FULL:
+                raise OutputError(outputs.describe_os_error(exc, self.path)) from None
+            raise VideoError(f"{self.path}: encoding failed: {exc}") from None
         except BaseException:
             self.abort()
             raise
@@ -278,5 +280,4 @@ class VideoWriter:
             self._container.close()
         except (av.error.FFmpegError, OSError, ValueError):
             pass  # a half-written MP4 may fail to finalize; it is deleted anyway
-        if os.path.exists(self.temp_path):
-            os.remove(self.temp_path)
+        outputs.discard(self.temp_path)
