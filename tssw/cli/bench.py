@@ -28,18 +28,23 @@ def register(subparsers) -> None:
         doc = (module.__doc__ or name).strip().splitlines()[0]
         p = sub.add_parser(name, help=doc, description=doc)
         p.add_argument("--json", type=pathlib.Path, default=None, help="where to write results")
+        p.add_argument(
+            "-y", "--overwrite", action="store_true", help="replace an existing --json file"
+        )
         module.add_arguments(p)
         p.set_defaults(func=_run, bench_module=module, bench_name=name)
     parser.set_defaults(func=lambda args: parser.print_help() or 2)
 
 
 def _run(args) -> int:
-    result = args.bench_module.run(args)
+    from tssw.outputs import check_output, write_text
+
+    # The default file is the bench's own (re-written each run); a named one is the user's.
     path = args.json or pathlib.Path("out") / "bench" / f"{args.bench_name}.json"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(result, indent=1, default=_jsonable))
-    tmp.replace(path)
+    overwrite = args.json is None or args.overwrite
+    check_output(path, "json", overwrite=overwrite)  # before minutes of measuring
+    result = args.bench_module.run(args)
+    write_text(path, json.dumps(result, indent=1, default=_jsonable), "json", overwrite=overwrite)
     print(f"\nresults written to {path}")
     return 0
 
