@@ -20,7 +20,7 @@ def media(tmp_path_factory):
     """A 12-frame H.264 clip of the sample's face and a 4-image PNG sequence of it."""
     d = tmp_path_factory.mktemp("media")
     frames = sample_frames(12)
-    clip = write_clip(d / "clip.mp4", frames)
+    write_clip(d / "clip.mp4", frames)
     seq = d / "seq"
     seq.mkdir()
     for i, f in enumerate(frames[:4], 1):

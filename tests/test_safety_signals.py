@@ -1,0 +1,103 @@
+"""Signals through the real ``tssw`` process: SIGTERM mid-render exits 143 and leaves nothing,
+kill -9 leaves a temporary that the next run in that folder removes, Ctrl-C while the
+command starts up exits 130 without a traceback."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import time
+
+import pytest
+
+from tests._render_data import SAMPLE, sample_frames, write_clip
+from tests._safety import env, one_line, run_tssw, tssw_cmd
+
+
+@pytest.fixture(scope="module")
+def clip(tmp_path_factory):
+    """The 75-frame sample as H.264, with its landmarks cached (so a render starts at once)."""
+    d = tmp_path_factory.mktemp("sig")
+    path = write_clip(d / "clip.mp4", sample_frames())
+    res = run_tssw("landmarks", path, "-o", d / "lm.json", "--quiet")
+    assert res.returncode == 0, res.stderr
+    return path, d / "lm.json"
+
+
+def _start_render(clip, out):
+    path, lm = clip
+    argv = ["render", path, "-o", out, "--mode", "expression", "--landmarks", lm, "--crf", "30"]
+    return subprocess.Popen(
+        tssw_cmd(*argv), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env()
+    )
+
+
+def _wait_for_part(folder, proc, timeout=60.0):
+    t = time.monotonic()
+    while time.monotonic() - t < timeout:
+        parts = [n for n in os.listdir(folder) if n.endswith(".part")]
+        if parts:
+            time.sleep(0.3)  # some frames into the encode
+            return parts
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.02)
+    raise AssertionError("the render never started writing")
+
+
+def test_sigterm_mid_render_exits_143_and_leaves_nothing(clip, tmp_path):
+    out = tmp_path / "out" / "edited.mp4"
+    out.parent.mkdir()
+    proc = _start_render(clip, out)
+    _wait_for_part(out.parent, proc)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, err
+    assert "terminated" in one_line(err)
+    assert os.listdir(out.parent) == []
+
+
+def test_kill_9_leftover_is_removed_by_the_next_run_in_that_folder(clip, tmp_path):
+    folder = tmp_path / "out"
+    folder.mkdir()
+    proc = _start_render(clip, folder / "a.mp4")
+    parts = _wait_for_part(folder, proc)
+    proc.kill()
+    proc.communicate(timeout=60)
+    assert [n for n in os.listdir(folder)] == parts  # kill -9 cannot clean up
+    # A foreign file that merely looks similar is never touched.
+    (folder / ".notes.part").write_text("mine")
+    res = run_tssw("landmarks", clip[0], "-o", folder / "b.json", "--quiet", "--every", "75")
+    assert res.returncode == 0, res.stderr
+    assert sorted(os.listdir(folder)) == [".notes.part", "b.json"]
+
+
+@pytest.fixture(scope="module")
+def python_startup():
+    """Seconds the bare interpreter needs to start (site packages included): a Ctrl-C in
+    that window is Python's own, before any line of tssw runs."""
+    times = []
+    for _ in range(3):
+        t = time.monotonic()
+        subprocess.run(tssw_cmd()[:1] + ["-c", "pass"], env=env(), check=True)
+        times.append(time.monotonic() - t)
+    return sorted(times)[1]
+
+
+@pytest.mark.parametrize("after", [0.05, 0.2, 0.4])
+def test_ctrl_c_while_starting_exits_130_without_traceback(python_startup, after):
+    delay = 2 * python_startup + after  # inside tssw's imports, which take about a second
+    proc = subprocess.Popen(
+        tssw_cmd("info", SAMPLE), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        env=env(),
+    )  # fmt: skip
+    time.sleep(delay)
+    if proc.poll() is not None:
+        proc.communicate()
+        pytest.skip("the command finished before the signal")
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=30)
+    if proc.returncode == 0:  # the signal came after the work was done
+        return
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and one_line(err) == "cancelled"
