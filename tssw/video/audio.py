@@ -15,8 +15,19 @@ import numpy as np
 
 from tssw.errors import VideoError
 
-#: Audio codecs the MP4 muxer accepts as they are.
-MP4_AUDIO = {"aac", "mp3", "ac3", "eac3", "alac"}
+#: Audio codecs the MP4 muxer accepts as they are (by decoder name: FFmpeg decodes MP3
+#: with ``mp3float``, AC-3 with ``ac3_fixed`` on some builds).
+MP4_AUDIO = {"aac", "aac_fixed", "mp3", "mp3float", "ac3", "ac3_fixed", "eac3", "alac"}
+#: AAC layouts by channel count; other counts are mixed down to stereo.
+AAC_LAYOUTS = {1: "mono", 2: "stereo", 3: "3.0", 4: "4.0", 5: "5.0", 6: "5.1", 8: "7.1"}
+
+
+def aac_layout(codec_context) -> str:
+    """The AAC layout for a decoded stream: by its channel count, never its layout name
+    (WMA reports "1 channels", which the AAC encoder refuses)."""
+    layout = codec_context.layout
+    n = layout.nb_channels if layout is not None else 0
+    return AAC_LAYOUTS.get(n or 2, "stereo")
 
 
 def _video_start(container) -> float:
@@ -70,8 +81,7 @@ class AudioCarrier:
             self.mode = "aac"
             rate = self._in.codec_context.sample_rate or 48000
             self._out = out.add_stream("aac", rate=rate)
-            layout = self._in.codec_context.layout.name if self._in.codec_context.layout else None
-            self._layout = layout or "stereo"
+            self._layout = aac_layout(self._in.codec_context)
             self._out.layout = self._layout
             self._out.bit_rate = 192000
             self._rate = rate
