@@ -72,32 +72,26 @@ def test_kill_9_leftover_is_removed_by_the_next_run_in_that_folder(clip, tmp_pat
     assert sorted(os.listdir(folder)) == [".notes.part", "b.json"]
 
 
-@pytest.fixture(scope="module")
-def python_startup():
-    """Seconds the bare interpreter needs to start (site packages included): a Ctrl-C in
-    that window is Python's own, before any line of tssw runs."""
-    times = []
-    for _ in range(3):
-        t = time.monotonic()
-        subprocess.run(tssw_cmd()[:1] + ["-c", "pass"], env=env(), check=True)
-        times.append(time.monotonic() - t)
-    return sorted(times)[1]
-
-
-@pytest.mark.parametrize("after", [0.05, 0.2, 0.4])
-def test_ctrl_c_while_starting_exits_130_without_traceback(python_startup, after):
-    delay = 2 * python_startup + after  # inside tssw's imports, which take about a second
+@pytest.mark.parametrize("after", [0.0, 0.1, 0.3])
+def test_ctrl_c_while_starting_exits_130_without_traceback(after):
+    # -X importtime reports each finished import on stderr: once ``tssw.bench`` (the
+    # first package main() loads) is in, the commands' imports (numpy, OpenCV,
+    # PyAV...: about a second) are under way. Before main() runs, the interpreter itself is
+    # starting (site packages, ``import tssw.cli``: ~0.1 s), where no handler of ours exists.
+    argv = tssw_cmd("info", SAMPLE)
     proc = subprocess.Popen(
-        tssw_cmd("info", SAMPLE), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        env=env(),
+        [argv[0], "-X", "importtime", *argv[1:]], stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE, text=True, env=env(),
     )  # fmt: skip
-    time.sleep(delay)
-    if proc.poll() is not None:
-        proc.communicate()
-        pytest.skip("the command finished before the signal")
+    for line in proc.stderr:
+        if line.split("|")[-1].strip() == "tssw.bench":
+            break
+    else:
+        raise AssertionError("tssw.bench was never imported")
+    time.sleep(after)
+    assert proc.poll() is None
     proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=30)
-    if proc.returncode == 0:  # the signal came after the work was done
-        return
+    _, rest = proc.communicate(timeout=30)
+    err = "\n".join(ln for ln in rest.splitlines() if not ln.startswith("import time:"))
     assert proc.returncode == 130, err
     assert "Traceback" not in err and one_line(err) == "cancelled"
