@@ -87,23 +87,15 @@ def load_json(path: str, video_info=None, video_path: str | None = None) -> Land
     Raises
     ------
     LandmarkError
-        The file is not a tssw landmarks file, is of a newer version, is malformed, or
-        does not match the video (the message says which of frame count, size, content).
+        The file is not a tssw landmarks file, is of a newer version, is malformed (see
+        :mod:`tssw.landmarks.schema`), or does not match the video (the message says which
+        of frame count, size, content).
     """
-    try:
-        with open(path, encoding="utf-8") as fh:
-            doc = json.load(fh)
-    except FileNotFoundError:
-        raise LandmarkError(f"landmarks file not found: {path}") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise LandmarkError(f"{path} is not a landmarks JSON file ({exc})") from None
-    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
-        raise LandmarkError(f"{path} is not a tssw landmarks file (no 'format': '{FORMAT}')")
-    if not isinstance(doc.get("version"), int) or doc["version"] > VERSION:
-        raise LandmarkError(
-            f"{path} has landmarks format version {doc.get('version')!r}; "
-            f"this program reads version {VERSION} or older"
-        )
+    from tssw.landmarks.schema import read_document
+
+    # The whole document is checked before anything is built (one LandmarkError, one line).
+    expected = None if video_info is None else int(video_info.frame_count)
+    doc = read_document(path, VERSION, expected)
     try:
         frames = doc["frames"]
         video = VideoIdentity.from_dict(doc["video"])
