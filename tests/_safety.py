@@ -16,7 +16,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 # The console script's own code (pyproject: tssw = "tssw.cli:main").
 ENTRY = "import sys; from tssw.cli import main; sys.exit(main())"
 # A progress bar's line ("render [####....] 3/12 ..." or "render 12 done in 0.5s").
-PROGRESS = re.compile(r"^\s*\w+ (\[[#.]*\]|\d+ done in |\d+ +[\d.]+/s)")
+PROGRESS = re.compile(r"^\s*\w+ (\[[#.]*\]|\d+ done in |\d+ +[\d.-]+/s)")
 
 
 def tssw_cmd(*args) -> list[str]:

@@ -1,6 +1,5 @@
 """``tssw landmarks`` end to end on the bundled sample, and its failure modes."""
 
-import json
 import os
 import shutil
 
@@ -29,11 +28,10 @@ def test_csv_output_and_track_choice(tmp_path):
     out = tmp_path / "lm.csv"
     assert main(["landmarks", SAMPLE, "-o", str(out), "--quiet", "--every", "10"]) == 0
     assert out.read_text().startswith("frame,confidence,track,corrected,x0,y0")
-    # There is one face: track 1 does not exist, every frame is "no face" (not an error).
+    # There is one face: track 1 does not exist, and the command says so (nothing written).
     out2 = tmp_path / "t1.json"
-    assert main(["landmarks", SAMPLE, "-o", str(out2), "--quiet", "--track", "1"]) == 0
-    frames = json.loads(out2.read_text())["frames"]
-    assert all(f["points"] is None and f["track"] == -1 for f in frames)
+    assert main(["landmarks", SAMPLE, "-o", str(out2), "--quiet", "--track", "1"]) == 1
+    assert not out2.exists()
 
 
 @pytest.mark.parametrize(

@@ -28,6 +28,10 @@ SUBPIXEL_EPS = 1.0 / 64
 # undone; beta = 5: 2.45x with 30% undone (better on both counts); beta = 20: 2.1x, 11%.
 DEFAULT_ALPHA = 0.8
 DEFAULT_BETA = 5.0
+# Upper bounds: far past any setting that renders sense (the studies above span beta 1-20);
+# 1e9 used to be accepted and rendered nonsense silently.
+MAX_ALPHA = 100.0
+MAX_BETA = 1000.0
 
 
 class Warper:
@@ -79,10 +83,10 @@ class Warper:
     ):
         if method not in METHODS:
             raise ValueError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
-        if not (np.isfinite(alpha) and alpha > 0):
-            raise ValueError(f"alpha must be > 0, got {alpha}")
-        if not (np.isfinite(beta) and beta > 0):
-            raise ValueError(f"beta must be > 0, got {beta}")
+        if not (np.isfinite(alpha) and 0 < alpha <= MAX_ALPHA):
+            raise ValueError(f"alpha must be in (0, {MAX_ALPHA:g}], got {alpha:g}")
+        if not (np.isfinite(beta) and 0 < beta <= MAX_BETA):
+            raise ValueError(f"beta must be in (0, {MAX_BETA:g}], got {beta:g}")
         self.grid = LatticeGrid(height, width, level)
         self.height, self.width = self.grid.height, self.grid.width
         self.alpha, self.beta = float(alpha), float(beta)

@@ -24,6 +24,7 @@ class ProgressBar:
         self.min_interval = min_interval
         self.start = time.perf_counter()
         self._last = 0.0
+        self._first = None  # (time, done) of the first update: rates count from there
         self.done = 0
 
     def update(self, done: int, total: int | None = None) -> None:
@@ -35,15 +36,21 @@ class ProgressBar:
         if now - self._last < self.min_interval and done != self.total:
             return
         self._last = now
-        elapsed = max(now - self.start, 1e-9)
-        rate = done / elapsed
+        if self._first is None:
+            self._first = (now, done)
+        # The rate over the steps since the first update, once half a second has passed: a
+        # first step that came at once (a cached frame) no longer shows "231588.7/s".
+        span = now - self._first[0]
+        rate = (done - self._first[1]) / span if span >= 0.5 else None
+        shown = "   --.-/s" if rate is None else f"{rate:6.1f}/s"
         if self.total:
             frac = min(done / self.total, 1.0)
             bar = "#" * int(frac * 30) + "." * (30 - int(frac * 30))
-            eta = (self.total - done) / rate if rate > 0 else float("inf")
-            text = f"\r{self.label} [{bar}] {done}/{self.total} {rate:6.1f}/s ETA {eta:5.1f}s"
+            eta = (self.total - done) / rate if rate else None
+            left = "  --.-s" if eta is None else f"{eta:5.1f}s"
+            text = f"\r{self.label} [{bar}] {done}/{self.total} {shown} ETA {left}"
         else:
-            text = f"\r{self.label} {done} {rate:6.1f}/s"
+            text = f"\r{self.label} {done} {shown}"
         if self.stream.isatty() or done == self.total:
             self.stream.write(text)
             self.stream.flush()

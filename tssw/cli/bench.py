@@ -39,6 +39,11 @@ def register(subparsers) -> None:
 def _run(args) -> int:
     from tssw.outputs import check_output, write_text
 
+    for name in ("frames", "fetches", "runs", "repeats"):
+        value = getattr(args, name, None)
+        if isinstance(value, int) and value < 1:
+            raise ValueError(f"--{name} must be at least 1, got {value}")
+
     # The default file is the bench's own (re-written each run); a named one is the user's.
     path = args.json or pathlib.Path("out") / "bench" / f"{args.bench_name}.json"
     overwrite = args.json is None or args.overwrite

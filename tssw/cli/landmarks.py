@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import sys
 
+from tssw.errors import TsswError
+
 
 def register(subparsers) -> None:
     """Add the ``landmarks`` sub-command."""
@@ -61,6 +63,10 @@ def run(args) -> int:
         raise
     if bar:
         bar.close()
+    seen = seq.meta.get("tracks_seen", [])
+    if args.track > 0 and args.track not in seen:  # nothing would be written but misses
+        found = ", ".join(map(str, seen)) if seen else "none (no face was found)"
+        raise TsswError(f"track {args.track} does not exist in {args.video}; tracks found: {found}")
     (save_csv if out.lower().endswith(".csv") else save_json)(seq, out)
     found = int(seq.found.sum())
     print(

@@ -73,6 +73,8 @@ def run(args) -> int:
     def bar(label):
         def update(done, total):
             if label not in bars:
+                for other in [k for k in bars if k != label]:
+                    bars.pop(other).close()  # the previous stage ended: its own time
                 bars[label] = ProgressBar(total, label)
             bars[label].update(done, total)
 

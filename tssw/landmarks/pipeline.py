@@ -48,7 +48,10 @@ def track_video(
             detector, every=every, track=track, filter=one_euro and dict(one_euro), fps=fps
         )
         video = VideoIdentity.from_info(info, path)
-        results = tracker.track(reader, progress=progress, cancel=cancel, total=info.frame_count)
+        seen: set = set()  # every track id the tracker had (to say which exist)
+        results = _noting(
+            tracker.track(reader, progress=progress, cancel=cancel, total=info.frame_count), seen
+        )
         meta = {
             "tool": "tssw landmarks",
             "detector": "dlib HOG frontal + shape_predictor_68_face_landmarks",
@@ -60,4 +63,12 @@ def track_video(
     seq.meta["detections"] = tracker.stats["detections"]
     seq.meta["frames_without_face"] = tracker.stats["lost_frames"]
     seq.refresh_forehead()
+    seq.meta["tracks_seen"] = sorted(seen)
     return seq
+
+
+def _noting(results, seen: set):
+    """Pass the tracker's results on, collecting the ids of every face track in ``seen``."""
+    for r in results:
+        seen.update(int(k) for k in (getattr(r, "faces", None) or {}))
+        yield r
