@@ -25,7 +25,6 @@ import csv
 import json
 import math
 import os
-import tempfile
 
 import numpy as np
 
@@ -37,20 +36,16 @@ VERSION = 1
 
 
 def _atomic_write(path: str, write) -> None:
-    """Call ``write(file)`` on a temporary file next to ``path``, then rename it over."""
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=os.path.basename(path), dir=folder)
-    try:
-        with os.fdopen(fd, "w", newline="", encoding="utf-8") as fh:
+    """Call ``write(file)`` on a temporary file next to ``path``, then rename it over.
+
+    The caller checked ``path`` (:func:`tssw.outputs.check_output`); a write failure
+    (disk full...) is an OutputError with one line and leaves nothing behind.
+    """
+    from tssw.outputs import atomic_output
+
+    with atomic_output(path, "landmarks", checked=True) as tmp:
+        with open(tmp, "w", newline="", encoding="utf-8") as fh:
             write(fh)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the usual file mode
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def _pts_to_json(pts: np.ndarray):
@@ -125,23 +120,15 @@ def load_json(path: str, video_info=None, video_path: str | None = None) -> Land
     Raises
     ------
     LandmarkError
-        The file is not a tssw landmarks file, is of a newer version, is malformed, or
-        does not match the video (the message says which of frame count, size, content).
+        The file is not a tssw landmarks file, is of a newer version, is malformed (see
+        :mod:`tssw.landmarks.schema`), or does not match the video (the message says which
+        of frame count, size, content).
     """
-    try:
-        with open(path, encoding="utf-8") as fh:
-            doc = json.load(fh)
-    except FileNotFoundError:
-        raise LandmarkError(f"landmarks file not found: {path}") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise LandmarkError(f"{path} is not a landmarks JSON file ({exc})") from None
-    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
-        raise LandmarkError(f"{path} is not a tssw landmarks file (no 'format': '{FORMAT}')")
-    if not isinstance(doc.get("version"), int) or doc["version"] > VERSION:
-        raise LandmarkError(
-            f"{path} has landmarks format version {doc.get('version')!r}; "
-            f"this program reads version {VERSION} or older"
-        )
+    from tssw.landmarks.schema import read_document
+
+    # The whole document is checked before anything is built (one LandmarkError, one line).
+    expected = None if video_info is None else int(video_info.frame_count)
+    doc = read_document(path, VERSION, expected)
     try:
         frames = doc["frames"]
         video = VideoIdentity.from_dict(doc["video"])
