@@ -6,6 +6,9 @@ paper's main baseline.
 
 from __future__ import annotations
 
+import sys
+import types
+
 import numpy as np
 
 from tssw.lattice import LatticeGrid
@@ -92,3 +95,15 @@ def mba(
         psi = phi if psi is None else g.coarser().refine(psi) + phi
         history.append(float(np.sqrt(np.mean(residual**2))))
     return (psi, history) if return_residuals else psi
+
+
+class _CallableModule(types.ModuleType):
+    """``tssw.mba`` is both this module and the function: ``tssw`` loads its API lazily, so
+    once the submodule is imported the package attribute ``mba`` is the module; calling it
+    calls :func:`mba`."""
+
+    def __call__(self, *args, **kwargs):
+        return mba(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallableModule

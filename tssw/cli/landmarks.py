@@ -79,10 +79,15 @@ def summary(seq, name: str, track: int = 0, low: float = 0.5) -> str:
     n_found = int(found.sum())
     low_frames = int(((seq.point_confidence < low).any(axis=1) & found).sum())
     cuts = ", ".join(str(k) for k in seq.cuts[:10]) + (" ..." if len(seq.cuts) > 10 else "")
+    from tssw.temporal import plan_track
+
+    fps = float(seq.video.fps) if getattr(seq, "video", None) and seq.video.fps else 25.0
+    plan = plan_track(found, fps, seq.cuts).report(found)
     return (
         f"{name}: {len(seq)} frames, face in {n_found} ({len(seq) - n_found} without), "
         f"track {track}, {seq.meta.get('reacquisitions', 0)} re-acquisitions, "
         f"{len(seq.cuts)} cuts{f' (at {cuts})' if seq.cuts else ''}, "
         f"{low_frames} frames with low-confidence points, "
-        f"{seq.meta.get('detections')} detector runs"
+        f"{seq.meta.get('detections')} detector runs; the render bridges {plan['bridged']}, "
+        f"fades {plan['faded']} and leaves {plan['lost']} without a face"
     )
