@@ -45,7 +45,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--frames", type=int, default=100)
     parser.add_argument("--image", action="append", default=[], help="another face photo")
     parser.add_argument("--methods", default=None, help="comma list (default: all)")
-    parser.add_argument("--motions", default="still,moving,fast-turn")
+    parser.add_argument("--motions", default="still,moving,fast-turn",
+                        help="comma list, or 'none' for the real clips only")  # fmt: skip
     parser.add_argument("--edits", default="beauty,mouth-chin")
     parser.add_argument("--clips", default=None,
                         help="folder of real clips for pops/edited counts (default: "
@@ -190,7 +191,8 @@ def run(args) -> dict:
     if args.quick and not args.methods:
         methods = ["smooth", "tssw", "mba", "mba+gauss2"]
     results: dict = {"frames": T, "rows": [], "clips": []}
-    for kind in args.motions.split(","):
+    motions = [] if args.motions == "none" else args.motions.split(",")
+    for kind in motions:
         for edit in args.edits.split(","):
             acc: dict = {m: [] for m in methods}
             for image in images:
