@@ -20,6 +20,8 @@ cost is one small solve per frame and pattern plus one correlation per coordinat
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
@@ -124,7 +126,8 @@ def _reject_outliers(x, w, h, degree, iterations):
     filled = _fill(xs.copy())
     med = median_filter(filled, size=(5, 1, 1), mode="nearest")
     r = np.where(w > 0, np.linalg.norm(x - med, axis=2), np.nan)
-    with np.errstate(all="ignore"):
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
         scale = 8.0 * np.nanmedian(r, axis=0)
     scale = _sigma_floor(x, np.where(np.isfinite(scale), scale, np.inf))
     bad = np.nan_to_num(r, nan=0.0) > scale[None, :]
@@ -182,7 +185,8 @@ def noise_sigma(x: np.ndarray) -> np.ndarray:
     """
     x = np.asarray(x, dtype=np.float64)
     d = np.abs(x[2:] - 2 * x[1:-1] + x[:-2])  # NaN where any sample is missing
-    with np.errstate(all="ignore"):
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
         med = np.nanmedian(np.moveaxis(d, 1, 0).reshape(x.shape[1], -1), axis=1)
     sigma = med / (0.6745 * np.sqrt(6.0))
     return np.where(np.isfinite(sigma), sigma, 0.0)
@@ -190,7 +194,9 @@ def noise_sigma(x: np.ndarray) -> np.ndarray:
 
 def _sigma_floor(x, sigma):
     # exact (noise-free) tracks: a tiny floor keeps the intervals from all being empty
-    scale = np.nanmax(np.abs(np.where(np.isfinite(x), x, np.nan)), axis=(0, 2))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        scale = np.nanmax(np.abs(np.where(np.isfinite(x), x, np.nan)), axis=(0, 2))
     floor = 1e-9 * np.where(np.isfinite(scale) & (scale > 0), scale, 1.0)
     return np.maximum(sigma, floor)
 
