@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import threading
 
+from tssw.cli._look import add_look_arguments, look_from_args
 from tssw.cli._progress import ProgressBar
 from tssw.errors import Cancelled
-from tssw.modes import MODE_NAMES
-from tssw.warp import DEFAULT_BETA, METHODS
 
 
 def register(subparsers) -> None:
@@ -19,42 +18,11 @@ def register(subparsers) -> None:
     )
     p.add_argument("input", help="input video")
     p.add_argument("-o", "--output", required=True, help="output .mp4 (folder is created)")
-    p.add_argument("--mode", required=True, choices=MODE_NAMES)
-    p.add_argument("--c", type=float, default=1.3, help="expression factor in (0, 3] (1.3)")
-    p.add_argument("--neutral", type=int, help="neutral frame (expression, beauty)")
-    p.add_argument("--strength", type=float, default=1.0, help="beauty strength in [0, 1]")
-    p.add_argument("--sex", choices=("F", "M", "any"), default="F", help="beauty subset")
-    p.add_argument("--training-set", help="beauty: own shapes .npz (shapes, scores)")
-    p.add_argument("--template", help="makeup template photo (omit: skin smoothing only)")
-    p.add_argument("--detail", type=float, default=0.8, help="makeup detail weight [0, 1]")
-    p.add_argument("--colour", type=float, default=0.6, help="makeup colour weight [0, 1]")
-    p.add_argument("--smooth", type=float, default=0.7, help="skin smoothing [0, 1]")
-    p.add_argument("--source", help="replacement: the clip whose face is used")
-    p.add_argument("--offset", type=int, help="replacement: fixed source offset (no DTW)")
-    p.add_argument("--alpha", type=float, default=0.8, help="TSSW smoothness (0.8)")
-    p.add_argument(
-        "--beta", type=float, default=DEFAULT_BETA, help=f"TSSW feature weight ({DEFAULT_BETA:g})"
-    )
-    p.add_argument("--method", choices=METHODS, default="tssw")
+    add_look_arguments(p)  # --preset, --mode and the mode and warper options
     p.add_argument("--landmarks", help="landmarks JSON of the input (default: track, cached)")
     p.add_argument("--range", dest="frame_range", help="frames A:B (end exclusive)")
     p.add_argument("--crf", type=int, default=18, help="x264 quality (18)")
     p.set_defaults(func=run)
-
-
-def mode_params(args) -> dict:
-    """The keyword parameters of the chosen mode from the parsed arguments."""
-    if args.mode == "expression":
-        return {"c": args.c, "neutral": args.neutral}
-    if args.mode == "beauty":
-        return {"strength": args.strength, "sex": args.sex, "neutral": args.neutral,
-                "training_set": args.training_set}  # fmt: skip
-    if args.mode == "makeup":
-        return {"template": args.template, "detail": args.detail, "colour": args.colour,
-                "smooth": args.smooth}  # fmt: skip
-    if not args.source:
-        raise ValueError("--mode replacement needs --source VIDEO")
-    return {"source": args.source, "offset": args.offset}
 
 
 def run(args) -> int:
@@ -72,10 +40,10 @@ def run(args) -> int:
         return update
 
     try:
+        look = look_from_args(args).render_kwargs()
         stats = render(
-            args.input, args.output, args.mode, mode_params(args),
-            landmarks=args.landmarks, method=args.method, alpha=args.alpha, beta=args.beta,
-            frame_range=args.frame_range, progress=bar("render"),
+            args.input, args.output, look.pop("mode"), look.pop("params"),
+            landmarks=args.landmarks, frame_range=args.frame_range, **look, progress=bar("render"),
             landmark_progress=bar("landmarks"), cancel=cancel, crf=args.crf,
         )  # fmt: skip
     except KeyboardInterrupt:
