@@ -96,8 +96,12 @@ class Preset(pydantic.BaseModel):
             raise ValueError(
                 f"{self.mode} has no parameter {', '.join(unknown)} (it has {', '.join(sorted(known))})"
             )
-        # The engine's own dataclass checks types and ranges (and that named files exist).
-        pydantic.TypeAdapter(cls).validate_python(dict(self.params))
+        # The engine's own dataclass checks types and ranges (and that named files exist);
+        # the preset keeps the converted values ("1.8" from a CSV cell becomes 1.8).
+        value = pydantic.TypeAdapter(cls).validate_python(dict(self.params))
+        params = {k: getattr(value, k) for k in self.params}
+        params = {k: str(v) if isinstance(v, Path) else v for k, v in params.items()}
+        object.__setattr__(self, "params", params)  # frozen model: set once, while validating
         return self
 
     def render_kwargs(self) -> dict:

@@ -1,0 +1,177 @@
+"""Presets and batch rendering: real clips, real renders, a real Dask LocalCluster."""
+
+import json
+import os
+import shutil
+import threading
+
+import pytest
+
+from tests._render_data import SAMPLE, sample_frames, write_clip
+from tssw import batch, presets
+from tssw.cli import main
+from tssw.video import open_video
+
+FACE = os.path.join(os.path.dirname(__file__), "..", "resources", "landmarks", "image_0002.png")
+
+
+@pytest.fixture(scope="module")
+def clips(tmp_path_factory):
+    """Two real clips (the sample and a 40-frame re-encoded excerpt) and a broken one."""
+    d = tmp_path_factory.mktemp("clips")
+    shutil.copy(SAMPLE, d / "grid.mpg")
+    write_clip(d / "short.mp4", sample_frames(40))
+    (d / "broken.mp4").write_bytes(b"\x00\x00\x00\x18ftypmp42" + os.urandom(4000))
+    return d
+
+
+@pytest.fixture(scope="module", autouse=True)
+def cache(tmp_path_factory):
+    old = os.environ.get("TSSW_CACHE")
+    os.environ["TSSW_CACHE"] = str(tmp_path_factory.mktemp("lmcache"))  # workers inherit it
+    yield
+    if old is None:
+        del os.environ["TSSW_CACHE"]
+    else:
+        os.environ["TSSW_CACHE"] = old
+
+
+def _preset(mode="expression", **doc):
+    return presets.from_dict({"format": "tssw-preset", "version": 1, "mode": mode, **doc})
+
+
+def test_preset_round_trip_keeps_files_beside_it_relative(tmp_path):
+    folder = tmp_path / "look"
+    folder.mkdir()
+    shutil.copy(FACE, folder / "face.png")
+    p = _preset("makeup", name="studio", params={"template": str(folder / "face.png")}, beta=5)
+    presets.save(p, folder / "studio.json")
+    data = json.loads((folder / "studio.json").read_text())
+    assert data["params"]["template"] == "face.png" and data["beta"] == 5.0
+    assert "method" not in data and "alpha" not in data  # unset: the engine's defaults
+    moved = shutil.move(str(folder), str(tmp_path / "elsewhere"))
+    back = presets.load(os.path.join(moved, "studio.json"))
+    assert back.params["template"] == os.path.join(moved, "face.png")
+    assert back.render_kwargs() == {"mode": "makeup", "params": back.params, "beta": 5.0}
+
+
+@pytest.mark.parametrize(
+    "doc, message",
+    [
+        ({"mode": "expression", "params": {"c": 4}}, "c must be in (0.0, 3.0]"),
+        ({"mode": "expression", "params": {"cc": 1}}, "expression has no parameter cc"),
+        ({"mode": "expresion"}, "mode: Input should be"),
+        ({"mode": "expression", "beta": -1}, "beta must be a finite number > 0"),
+        ({"mode": "expression", "method": "warp9"}, "method must be one of"),
+        ({"mode": "makeup", "params": {"template": "gone.png"}}, "template photo not found"),
+        ({"mode": "expression", "version": 2}, "newer than this TSSW reads"),
+        ({"mode": "expression", "colour": 1}, "colour: Extra inputs are not permitted"),
+    ],
+)
+def test_preset_refused_whole_with_one_line(tmp_path, doc, message):
+    path = tmp_path / "p.json"
+    path.write_text(json.dumps({"format": "tssw-preset", "version": 1, **doc}))
+    with pytest.raises(presets.PresetError) as err:
+        presets.load(path)
+    assert message in str(err.value) and "\n" not in str(err.value)
+
+
+def test_preset_size_and_syntax_limits(tmp_path):
+    big = tmp_path / "big.json"
+    big.write_text(" " * (presets.MAX_BYTES + 1))
+    with pytest.raises(presets.PresetError, match="too large"):
+        presets.load(big)
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"format": "tssw-preset",')
+    with pytest.raises(presets.PresetError, match="not valid JSON"):
+        presets.load(bad)
+
+
+def test_plan_folders_globs_and_job_list_overrides(clips, tmp_path):
+    look = _preset(params={"c": 1.3})
+    jobs = batch.plan([str(clips), str(clips / "*.mpg")], tmp_path / "out", look,
+                      template="{stem}-{index}.mp4")  # fmt: skip
+    assert [os.path.basename(j.output) for j in jobs] == [
+        "broken-1.mp4", "grid-2.mp4", "short-3.mp4", "grid-4.mp4"]  # fmt: skip
+    rows = "input,range,c,track,output\ngrid.mpg,0:10,1.8,,\nshort.mp4,,,0,custom.mp4\n"
+    (clips / "jobs.csv").write_text(rows)
+    a, b = batch.plan([str(clips / "jobs.csv")], tmp_path / "out", look, frame_range="0:5")
+    assert a.input == str(clips / "grid.mpg") and a.frame_range == "0:10"
+    assert a.look["params"] == {"c": 1.8} and b.look["params"] == {"c": 1.3}
+    assert b.frame_range == "0:5" and b.track == 0
+    assert b.output == str(tmp_path / "out" / "custom.mp4")
+    (clips / "bad.csv").write_text("input,cee\ngrid.mpg,2\n")
+    for inputs, message in [
+        ([str(clips / "bad.csv")], "unknown column or key cee"),
+        ([str(clips / "nope.mp4")], "no such file or folder"),
+        ([str(clips / "*.avi")], "matches no video"),
+        ([str(clips / "grid.mpg"), str(clips / "grid.mpg")], "would both write"),
+    ]:
+        with pytest.raises(batch.BatchError, match=message):
+            batch.plan(inputs, tmp_path / "out", look)
+    with pytest.raises(batch.BatchError, match="unknown field"):
+        batch.plan([str(clips / "grid.mpg")], tmp_path, look, template="{title}.mp4")
+
+
+def _frames(path):
+    with open_video(path) as r:
+        return r.info.frame_count
+
+
+def test_dask_local_cluster_renders_records_failure_and_resumes(clips, tmp_path, capsys):
+    distributed = pytest.importorskip("distributed")
+    out = tmp_path / "out"
+    inputs = [str(clips / n) for n in ("grid.mpg", "short.mp4", "broken.mp4")]
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:  # fmt: skip
+        args = ["batch", *inputs, "-o", str(out), "--mode", "expression", "--c", "1.5",
+                "--range", "0:12", "--scheduler", cluster.scheduler_address]  # fmt: skip
+        assert main(args) == 1  # one clip failed
+        report = json.loads((out / "batch-report.json").read_text())
+        by_name = {os.path.basename(e["input"]): e for e in report["clips"]}
+        for name in ("grid", "short"):
+            e = by_name[name + (".mpg" if name == "grid" else ".mp4")]
+            assert e["status"] == "done" and e["frames"] == 12 and e["faces"] == 12
+            assert e["worker"].startswith("tcp://") and e["seconds"] > 0 and e["fps"] > 0
+            assert _frames(out / f"{name}_expression.mp4") == 12
+        broken = by_name["broken.mp4"]
+        assert broken["status"] == "failed" and broken["reason"] and "\n" not in broken["reason"]
+        assert report["summary"] == {"done": 2, "skipped": 0, "failed": 1, "cancelled": 0}
+        assert sorted(os.listdir(out)) == ["batch-report.json", "grid_expression.mp4",
+                                           "short_expression.mp4"]  # fmt: skip
+        stamp = os.stat(out / "grid_expression.mp4").st_mtime_ns
+        # a rerun skips the finished clips (the broken one is tried again and fails again)
+        assert main(args) == 1
+        again = json.loads((out / "batch-report.json").read_text())
+        assert [e["status"] for e in again["clips"]] == ["skipped", "skipped", "failed"]
+        assert os.stat(out / "grid_expression.mp4").st_mtime_ns == stamp
+        # a path the workers cannot see is named with the worker
+        job = batch.Job(0, str(tmp_path / "nowhere.mp4"), str(out / "x.mp4"),
+                        presets.to_dict(_preset()))  # fmt: skip
+        rep = batch.run_batch([job], out, batch.DaskExecutor(cluster.scheduler_address))
+        reason = rep["clips"][0]["reason"]
+        assert reason.startswith("worker tcp://") and "cannot see the input file" in reason
+    assert "2 done, 0 skipped, 1 failed" in capsys.readouterr().out
+
+
+def test_local_pool_cancel_leaves_no_partial_output(clips, tmp_path):
+    out = tmp_path / "out"
+    jobs = batch.plan([str(clips / "grid.mpg"), str(clips / "short.mp4")], out, _preset())
+    cancel = threading.Event()
+
+    def on_event(ev):
+        if ev[0] == "frames" and ev[2] >= 3:
+            cancel.set()  # stop as soon as a clip is rendering
+
+    rep = batch.run_batch(jobs, out, batch.LocalPool(1), on_event=on_event, cancel=cancel)
+    assert [e["status"] for e in rep["clips"]] == ["cancelled", "cancelled"]
+    assert os.listdir(out) == ["batch-report.json"]
+
+
+def test_render_with_preset_file(tmp_path):
+    preset = tmp_path / "look.json"
+    presets.save(_preset(params={"c": 1.6}, method="mba"), preset)
+    out = tmp_path / "o.mp4"
+    rc = main(["render", str(SAMPLE), "-o", str(out), "--preset", str(preset), "--range", "0:8"])
+    assert rc == 0 and _frames(out) == 8
+    assert main(["render", str(SAMPLE), "-o", str(out), "--range", "0:8"]) == 1  # no look
