@@ -380,36 +380,86 @@ class LocalPool:
         self.cv_threads = max(1, cores // self.workers)
         self.name = f"local process pool, {self.workers} worker(s)"
 
-    def run(self, jobs, overwrite, on_event, cancel) -> list[dict]:
+        self._pool = None
+
+    def start(self) -> None:
+        """Start the worker processes now (else the first :meth:`run` does); they are kept
+        until :meth:`close`, so a queue of batches pays their start-up once."""
         import multiprocessing as mp
         from concurrent.futures import ProcessPoolExecutor
 
-        ctx = mp.get_context("spawn")  # safe beside threads (the editor, the Dask client)
-        events, stop = ctx.Queue(), ctx.Event()
-        results: dict[int, dict] = {}
-        n = min(self.workers, max(1, len(jobs)))
-        with ProcessPoolExecutor(n, mp_context=ctx, initializer=_pool_init,
-                                 initargs=(events, stop, self.cv_threads)) as pool:  # fmt: skip
-            futures = {pool.submit(_pool_task, job, overwrite): job for job in jobs}
-            try:
-                while len(results) < len(jobs):
-                    if cancel.is_set() and not stop.is_set():
-                        stop.set()
-                        for f in futures:
-                            f.cancel()
-                    _drain(events, on_event, timeout=0.1)
-                    for f, job in futures.items():
-                        if job.index in results or not f.done():
-                            continue
-                        results[job.index] = _future_entry(f, job)
-                        _drain(events, on_event, timeout=0)
-                        on_event(("end", job.index, results[job.index], None))
-            except BaseException:
-                stop.set()
-                for f in futures:
-                    f.cancel()
-                raise
-        return [results[j.index] for j in jobs]
+        if self._pool is None:
+            ctx = mp.get_context("spawn")  # safe beside threads (the editor, a Dask client)
+            self._events, self._stop = ctx.Queue(), ctx.Event()
+            self._pool = ProcessPoolExecutor(
+                self.workers, mp_context=ctx, initializer=_pool_init,
+                initargs=(self._events, self._stop, self.cv_threads),
+            )  # fmt: skip
+            for f in [self._pool.submit(warm_up) for _ in range(self.workers)]:
+                f.result()
+
+    def close(self) -> None:
+        """Stop the worker processes."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def run(self, jobs, overwrite, on_event, cancel) -> list[dict]:
+        own = self._pool is None
+        self.start()
+        self._stop.clear()
+        futures = {self._pool.submit(_pool_task, job, overwrite): job for job in jobs}
+
+        def stop():
+            self._stop.set()
+            for f in futures:
+                f.cancel()
+
+        try:
+            return _collect(futures, self._events, on_event, cancel, stop, _future_entry)
+        finally:
+            if own:
+                self.close()
+
+
+def warm_up() -> int:
+    """Import what a render needs (run once per worker so its first clip is not slower)."""
+    import tssw.landmarks.io  # noqa: F401
+    import tssw.landmarks.pipeline  # noqa: F401
+    import tssw.modes.expression  # noqa: F401
+    import tssw.pipeline  # noqa: F401
+    import tssw.video  # noqa: F401
+
+    return os.getpid()
+
+
+def _collect(futures: dict, events, on_event, cancel, stop, entry_of) -> list[dict]:
+    """Wait for the futures of the jobs, forwarding worker events; ``stop()`` on cancel."""
+    results: dict[int, dict] = {}
+    stopped = False
+    try:
+        while len(results) < len(futures):
+            if cancel.is_set() and not stopped:
+                stopped = True
+                stop()
+            _drain(events, on_event, timeout=0.1)
+            for f, job in futures.items():
+                if job.index in results or not f.done():
+                    continue
+                results[job.index] = entry_of(f, job)
+                _drain(events, on_event, timeout=0)
+                on_event(("end", job.index, results[job.index], None))
+    except BaseException:
+        if not stopped:
+            stop()
+        raise
+    return [results[j.index] for j in futures.values()]
 
 
 def _drain(events, on_event, timeout: float) -> None:
@@ -453,10 +503,13 @@ class _DaskCancel:
         return self.value
 
 
-def _dask_task(job: Job, overwrite: bool, run_id: str) -> dict:
+def _dask_task(job: Job, overwrite: bool, run_id: str, threads_on_host: dict) -> dict:
+    import cv2
     from distributed import get_worker
 
     worker = get_worker()
+    busy = threads_on_host.get(worker.ip) or threads_on_host.get(worker.address) or 1
+    cv2.setNumThreads(max(1, (os.cpu_count() or 1) // busy))
     topic = f"tssw-batch-{run_id}"
     name = f"{worker.address} ({socket.gethostname()})"
     worker.log_event(topic, ("start", job.index, None, None))
@@ -495,40 +548,36 @@ class DaskExecutor:
         topic = f"tssw-batch-{run_id}"
         client.subscribe_topic(topic, lambda ev: events.put(ev[1]))
         stop = Event(f"tssw-cancel-{run_id}", client=client)
-        results: dict[int, dict] = {}
+        cv_threads = _threads_per_host(client)
         try:
             futures = {
-                client.submit(_dask_task, job, overwrite, run_id, pure=False,
+                client.submit(_dask_task, job, overwrite, run_id, cv_threads, pure=False,
                               key=f"tssw-{run_id}-{job.index}"): job
                 for job in jobs
             }  # fmt: skip
-            try:
-                while len(results) < len(jobs):
-                    if cancel.is_set() and not stop.is_set():
-                        stop.set()  # running clips stop at their next check, queued ones at start
-                    _drain(events, on_event, timeout=0.1)
-                    for f, job in futures.items():
-                        if job.index in results or not f.done():
-                            continue
-                        if f.status == "error":
-                            entry = _stub(
-                                job, "failed", f"the task failed: {_one_line(f.exception())}"
-                            )
-                        elif f.status == "cancelled":
-                            entry = _stub(job, "cancelled", "the task was cancelled")
-                        else:
-                            entry = f.result()
-                        results[job.index] = entry
-                        _drain(events, on_event, timeout=0)
-                        on_event(("end", job.index, entry, None))
-            except BaseException:
-                stop.set()
-                raise
+            # running clips stop at their next check, queued ones as they start
+            return _collect(futures, events, on_event, cancel, stop.set, _dask_entry)
         finally:
             client.unsubscribe_topic(topic)
             if own:
                 client.close()
-        return [results[j.index] for j in jobs]
+
+
+def _dask_entry(f, job: Job) -> dict:
+    if f.status == "error":
+        return _stub(job, "failed", f"the task failed: {_one_line(f.exception())}")
+    if f.status == "cancelled":
+        return _stub(job, "cancelled", "the task was cancelled")
+    return f.result()
+
+
+def _threads_per_host(client) -> dict:
+    """OpenCV threads per worker on each host: its cores over the Dask threads it runs."""
+    hosts: dict = {}
+    for w in client.scheduler_info(n_workers=-1)["workers"].values():
+        host = w.get("host")
+        hosts[host] = hosts.get(host, 0) + int(w.get("nthreads", 1))
+    return hosts
 
 
 def executor_for(workers=None, scheduler=None):

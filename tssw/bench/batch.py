@@ -1,0 +1,108 @@
+"""Batch speed: 8 shared GRID clips, expression preset, 1 vs 2 workers, process pool vs Dask.
+
+Each executor is started and runs the batch once untimed (workers warm) before it is timed,
+the settings interleaved run by run; the clips' landmarks are
+tracked once beforehand (cached, as a batch rerun finds them) and that time is printed
+apart. A run is the wall time of :func:`tssw.batch.run_batch` over all clips with
+``overwrite``; the table gives the median of ``--repeats`` runs, the speed-up over one
+pool worker, and the Dask LocalCluster against the pool with the same number of workers
+(target: 2 workers >= 1.7x one, Dask within 10% of the pool).
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from contextlib import ExitStack, contextmanager
+from pathlib import Path
+
+import numpy as np
+
+GRID = Path("/work/shared/data/videos/grid")
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--clips", type=int, default=8, help="clips from the GRID folder (8)")
+    parser.add_argument("--repeats", type=int, default=3, help="timed runs per setting (3)")
+    parser.add_argument("--workers", default="1,2", help="worker counts (1,2)")
+    parser.add_argument("--no-dask", action="store_true", help="the process pool only")
+
+
+@contextmanager
+def _executor(kind: str, n: int):
+    """A started executor with ``n`` warm workers: the process pool or a Dask LocalCluster."""
+    from tssw.batch import DaskExecutor, LocalPool, warm_up
+
+    if kind == "pool":
+        with LocalPool(n) as pool:
+            pool.start()
+            yield pool
+        return
+    from distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster, Client(cluster) as client:  # fmt: skip
+        client.wait_for_workers(n)
+        client.run(warm_up)
+        yield DaskExecutor(client)
+
+
+def run(args) -> dict:
+    from tssw import presets
+    from tssw.batch import plan, run_batch
+    from tssw.pipeline import clip_landmarks
+
+    clips = sorted(GRID.glob("*.mpg"))[: args.clips]
+    if len(clips) < args.clips:
+        raise FileNotFoundError(f"{GRID}: needs {args.clips} .mpg clips, found {len(clips)}")
+    counts = [int(w) for w in str(args.workers).split(",")]
+    look = presets.from_dict(
+        {"format": "tssw-preset", "version": 1, "mode": "expression", "params": {"c": 1.3}}
+    )
+    t0 = time.perf_counter()
+    for c in clips:
+        clip_landmarks(c)
+    tracking = time.perf_counter() - t0
+    from tssw.video import open_video
+
+    frames = 0
+    for c in clips:
+        with open_video(str(c)) as r:
+            frames += r.info.frame_count
+    settings = [("pool", n) for n in counts]
+    if not args.no_dask:
+        settings += [("dask", n) for n in counts]
+    times: dict = {s: [] for s in settings}
+    with tempfile.TemporaryDirectory(prefix="tssw-bench-batch-") as tmp, ExitStack() as stack:
+        jobs = plan([str(c) for c in clips], tmp, look)
+        executors = {s: stack.enter_context(_executor(*s)) for s in settings}
+        # settings interleaved, so the load of a shared machine drifts across all of them
+        for rep in range(-1, args.repeats):  # run -1: untimed warm-up of every executor
+            for s, ex in executors.items():
+                t0 = time.perf_counter()
+                report = run_batch(jobs, tmp, ex, overwrite=True)
+                if rep >= 0:
+                    times[s].append(time.perf_counter() - t0)
+                bad = [c for c in report["clips"] if c["status"] != "done"]
+                if bad:
+                    raise RuntimeError(f"{bad[0]['input']}: {bad[0]['status']}: {bad[0]['reason']}")
+                if rep >= 0:
+                    print(f"  run {rep + 1} {s[0]} x{s[1]}: {times[s][-1]:.2f} s", flush=True)
+    rows = [{"executor": k, "workers": n, "seconds": t, "median": float(np.median(t))}
+            for (k, n), t in times.items()]  # fmt: skip
+    base = next(r["median"] for r in rows if r["executor"] == "pool" and r["workers"] == counts[0])
+    print(f"\nbatch of {len(clips)} GRID clips ({frames} frames), expression c = 1.3, "
+          f"median of {args.repeats} runs; landmarks tracked once before: {tracking:.1f} s")  # fmt: skip
+    print(
+        f"{'executor':>10} {'workers':>7} {'median s':>9} {'fps':>7} {'speed-up':>9} {'vs pool':>8}"
+    )
+    for r in rows:
+        pool = next(p["median"] for p in rows if p["executor"] == "pool"
+                    and p["workers"] == r["workers"])  # fmt: skip
+        r["speedup"] = base / r["median"]
+        r["vs_pool"] = r["median"] / pool
+        print(f"{r['executor']:>10} {r['workers']:>7} {r['median']:9.2f} "
+              f"{frames / r['median']:7.1f} {r['speedup']:8.2f}x {r['vs_pool']:7.2f}x")  # fmt: skip
+    print("targets: 2 workers >= 1.70x one; Dask time within 10% of the pool (vs pool <= 1.10x)")
+    return {"clips": [str(c) for c in clips], "frames": frames, "tracking_s": tracking,
+            "rows": rows}  # fmt: skip
