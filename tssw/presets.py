@@ -29,7 +29,7 @@ import pydantic
 
 from tssw.errors import TsswError
 from tssw.modes import MODE_NAMES
-from tssw.warp import METHODS
+from tssw.pipeline import METHODS
 
 FORMAT = "tssw-preset"
 VERSION = 1

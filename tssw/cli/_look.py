@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from tssw import presets
 from tssw.modes import MODE_NAMES
-from tssw.warp import METHODS
+from tssw.pipeline import METHODS
 
 # (flag destination, mode parameter) of each mode
 MODE_FLAGS = {
@@ -41,7 +41,11 @@ def add_look_arguments(p) -> None:
     p.add_argument("--offset", type=int, help="replacement: fixed source offset (no DTW)")
     p.add_argument("--alpha", type=float, help="TSSW smoothness (engine default 0.8)")
     p.add_argument("--beta", type=float, help="TSSW feature weight (engine default)")
-    p.add_argument("--method", choices=METHODS, help="warp method (engine default)")
+    p.add_argument(
+        "--method", choices=list(METHODS), metavar="METHOD",
+        help="how frames are warped (default: the preset's, else the engine's): "
+        + "; ".join(f"{k}: {v}" for k, v in METHODS.items()),
+    )  # fmt: skip
 
 
 def look_from_args(args) -> presets.Preset:

@@ -56,4 +56,8 @@ def run(args) -> int:
             b.close()
     print(f"wrote {args.output}: {stats['frames']} frames ({stats['faces']} with a face) "
           f"at {stats['fps']:.1f} fps")  # fmt: skip
+    tr = stats.get("track") or {}
+    if tr:
+        print(f"face track: {tr['detected']} frames detected, {tr['bridged']} bridged, "
+              f"{tr['faded']} faded, {tr['lost']} without a face")  # fmt: skip
     return 0
