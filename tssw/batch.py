@@ -398,6 +398,10 @@ class LocalPool:
             for f in [self._pool.submit(warm_up) for _ in range(self.workers)]:
                 f.result()
 
+    def slots(self) -> int:
+        """How many clips run at once."""
+        return self.workers
+
     def close(self) -> None:
         """Stop the worker processes."""
         if self._pool is not None:
@@ -539,6 +543,15 @@ class DaskExecutor:
                 f"cannot reach the Dask scheduler at {self.scheduler} ({_one_line(exc)})"
             ) from None
 
+    def slots(self) -> int:
+        """How many tasks the cluster runs at once (its workers' threads)."""
+        client, own = self._client()
+        try:
+            return max(1, sum(_threads_per_host(client).values()))
+        finally:
+            if own:
+                client.close()
+
     def run(self, jobs, overwrite, on_event, cancel) -> list[dict]:
         from distributed import Event
 
@@ -587,18 +600,37 @@ def executor_for(workers=None, scheduler=None):
 
 
 # ---- the batch -------------------------------------------------------------------------
-def run_batch(jobs, outdir, executor, *, overwrite=False, on_event=None, cancel=None) -> dict:
+def run_batch(
+    jobs,
+    outdir,
+    executor,
+    *,
+    overwrite=False,
+    on_event=None,
+    cancel=None,
+    split=None,
+    min_chunk: int = 250,
+) -> dict:
     """Render ``jobs`` with ``executor``; write and return the report.
 
     ``on_event((kind, index, a, b))`` sees ``("start", i, None, None)``,
     ``("frames", i, done, total)`` and ``("end", i, entry, None)``. ``cancel.is_set()``
     stops the batch: running clips stop without leaving a file, queued ones are reported
-    ``cancelled``; a rerun with the same outputs skips what is done.
+    ``cancelled``; a rerun with the same outputs skips what is done. ``split`` (a number of
+    parts, e.g. the workers) cuts clips of at least ``2 * min_chunk`` frames at shot cuts
+    into chunks rendered in parallel and joined (:mod:`tssw.chunks`).
     """
     cancel = cancel or threading.Event()
+    on_event = on_event or (lambda ev: None)
     started = time.time()
     t0 = time.perf_counter()
-    entries = executor.run(list(jobs), overwrite, on_event or (lambda ev: None), cancel)
+    jobs = list(jobs)
+    if split and int(split) > 1:
+        from tssw.batch_split import run_split
+
+        entries = run_split(jobs, executor, overwrite, on_event, cancel, int(split), min_chunk)
+    else:
+        entries = executor.run(jobs, overwrite, on_event, cancel)
     summary = {s: sum(e["status"] == s for e in entries)
                for s in ("done", "skipped", "failed", "cancelled")}  # fmt: skip
     report = {

@@ -36,6 +36,13 @@ def register(subparsers) -> None:
                    help="output name template: {stem} {mode} {name} {index} {parent} "
                    "({stem}_{mode}.mp4)")  # fmt: skip
     p.add_argument("--overwrite", action="store_true", help="render clips whose output exists")
+    p.add_argument(
+        "--split",
+        action="store_true",
+        help="split long clips at shot cuts into chunks rendered in parallel and "
+        "joined without re-encoding (clips of at least 2 x --min-chunk frames)",
+    )
+    p.add_argument("--min-chunk", type=int, default=250, help="shortest chunk in frames (250)")
     p.add_argument("--workers", type=int, help="local worker processes (one per core)")
     p.add_argument("--scheduler", help="Dask scheduler tcp://HOST:PORT (or TSSW_DASK_SCHEDULER)")
     p.set_defaults(func=run)
@@ -108,7 +115,9 @@ def run(args) -> int:
     old = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         report = batch.run_batch(jobs, args.outdir, executor, overwrite=args.overwrite,
-                                 on_event=_Display(jobs), cancel=cancel)  # fmt: skip
+                                 on_event=_Display(jobs), cancel=cancel,
+                                 split=executor.slots() if args.split else None,
+                                 min_chunk=args.min_chunk)  # fmt: skip
     finally:
         for sig, handler in old.items():
             signal.signal(sig, handler)
