@@ -175,3 +175,55 @@ def test_render_with_preset_file(tmp_path):
     rc = main(["render", str(SAMPLE), "-o", str(out), "--preset", str(preset), "--range", "0:8"])
     assert rc == 0 and _frames(out) == 8
     assert main(["render", str(SAMPLE), "-o", str(out), "--range", "0:8"]) == 1  # no look
+
+
+def _shots_clip(path):
+    """Four 30-frame shots (the sample, then with red and blue swapped, ...) with audio."""
+    from tssw.video import VideoWriter
+
+    f = sample_frames()
+    shots = [f[0:30], f[20:50], f[40:70], f[10:40]]
+    frames = [x[..., ::-1].copy() if k % 2 else x for k, s in enumerate(shots) for x in s]
+    h, w = frames[0].shape[:2]
+    with VideoWriter(path, w, h, 25, crf=16, preset="ultrafast", audio_source=str(SAMPLE)) as wr:
+        for x in frames:
+            wr.write(x)
+    return path
+
+
+def _decoded(path):
+    import av
+    import numpy as np
+
+    with av.open(str(path)) as c:
+        frames = [(float(f.pts * f.time_base), f.to_ndarray(format="bgr24").astype(np.int16))
+                  for f in c.decode(c.streams.video[0])]  # fmt: skip
+    with av.open(str(path)) as c:
+        audio = [bytes(p) for p in c.demux(c.streams.audio[0]) if p.size]
+    return [t for t, _ in frames], [f for _, f in frames], audio
+
+
+def test_split_at_cuts_joins_without_seam(tmp_path):
+    import numpy as np
+
+    from tssw.chunks import find_cuts
+    from tssw.pipeline import render
+
+    clip = _shots_clip(tmp_path / "shots.mp4")
+    assert find_cuts(clip, 0, 120) == [30, 60, 90]
+    render(clip, tmp_path / "one.mp4", "expression", {"c": 1.5})
+    jobs = batch.plan([str(clip)], tmp_path / "out", _preset(params={"c": 1.5}))
+    with batch.LocalPool(2) as pool:
+        rep = batch.run_batch(jobs, tmp_path / "out", pool, split=2, min_chunk=25)
+    entry = rep["clips"][0]
+    assert entry["status"] == "done" and entry["chunks"] == 2 and entry["frames"] == 120
+    assert sorted(os.listdir(tmp_path / "out")) == ["batch-report.json", "shots_expression.mp4"]
+    ts1, one, audio1 = _decoded(tmp_path / "one.mp4")
+    ts2, joined, audio2 = _decoded(jobs[0].output)
+    _, source, _ = _decoded(clip)
+    assert ts1 == ts2 and len(joined) == 120 and audio1 == audio2 and audio1
+    # the change the render adds between neighbouring frames: no larger at the join (60,
+    # the cut nearest the middle) than anywhere else
+    added = [abs(np.abs(joined[t] - joined[t - 1]).mean() - np.abs(source[t] - source[t - 1]).mean())
+             for t in range(1, 120)]  # fmt: skip
+    assert added[59] <= max(added[:59] + added[60:])
