@@ -24,14 +24,11 @@ import glob
 import inspect
 import json
 import os
-import queue
-import signal
 import socket
 import tempfile
 import threading
 import time
 import uuid
-from collections.abc import Callable
 
 from tssw import presets
 from tssw.errors import Cancelled, TsswError
@@ -330,273 +327,17 @@ def run_job(job: Job, *, overwrite=False, progress=None, cancel=None, worker=Non
     return entry
 
 
-class _Throttled:
-    """Forward ``(done, total)`` at most every ``interval`` s (and the last one)."""
-
-    def __init__(self, send: Callable, interval: float = 0.25):
-        self.send, self.interval, self.last = send, interval, 0.0
-
-    def __call__(self, done, total):
-        now = time.monotonic()
-        if now - self.last >= self.interval or done == total:
-            self.last = now
-            self.send(done, total)
-
-
-# ---- local process pool ----------------------------------------------------------------
-_POOL: dict = {}
-
-
-def _pool_init(events, cancel, cv_threads: int) -> None:
-    # Ctrl-C reaches the whole process group: only the parent handles it (and sets cancel);
-    # a SIGTERM to a worker stops its clip cleanly the same way.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, lambda *_: cancel.set())
-    from threadpoolctl import threadpool_limits
-
-    threadpool_limits(1, user_api="blas")
-    import cv2
-
-    cv2.setNumThreads(cv_threads)
-    _POOL.update(events=events, cancel=cancel)
-
-
-def _pool_task(job: Job, overwrite: bool) -> dict:
-    events = _POOL["events"]
-    events.put(("start", job.index, None, None))
-    send = _Throttled(lambda d, t: events.put(("frames", job.index, d, t)))
-    return run_job(job, overwrite=overwrite, progress=send, cancel=_POOL["cancel"])
-
-
-class LocalPool:
-    """Clips in parallel on this machine: ``workers`` processes (default one per core),
-    each with one BLAS thread and ``cores // workers`` OpenCV threads."""
-
-    def __init__(self, workers: int | None = None):
-        cores = os.cpu_count() or 1
-        self.workers = int(workers) if workers else cores
-        if self.workers < 1:
-            raise BatchError(f"--workers must be 1 or more, got {workers}")
-        self.cv_threads = max(1, cores // self.workers)
-        self.name = f"local process pool, {self.workers} worker(s)"
-
-        self._pool = None
-
-    def start(self) -> None:
-        """Start the worker processes now (else the first :meth:`run` does); they are kept
-        until :meth:`close`, so a queue of batches pays their start-up once."""
-        import multiprocessing as mp
-        from concurrent.futures import ProcessPoolExecutor
-
-        if self._pool is None:
-            ctx = mp.get_context("spawn")  # safe beside threads (the editor, a Dask client)
-            self._events, self._stop = ctx.Queue(), ctx.Event()
-            self._pool = ProcessPoolExecutor(
-                self.workers, mp_context=ctx, initializer=_pool_init,
-                initargs=(self._events, self._stop, self.cv_threads),
-            )  # fmt: skip
-            for f in [self._pool.submit(warm_up) for _ in range(self.workers)]:
-                f.result()
-
-    def slots(self) -> int:
-        """How many clips run at once."""
-        return self.workers
-
-    def close(self) -> None:
-        """Stop the worker processes."""
-        if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
-    def run(self, jobs, overwrite, on_event, cancel) -> list[dict]:
-        own = self._pool is None
-        self.start()
-        self._stop.clear()
-        futures = {self._pool.submit(_pool_task, job, overwrite): job for job in jobs}
-
-        def stop():
-            self._stop.set()
-            for f in futures:
-                f.cancel()
-
-        try:
-            return _collect(futures, self._events, on_event, cancel, stop, _future_entry)
-        finally:
-            if own:
-                self.close()
-
-
-def warm_up() -> int:
-    """Import what a render needs (run once per worker so its first clip is not slower)."""
-    import tssw.landmarks.io  # noqa: F401
-    import tssw.landmarks.pipeline  # noqa: F401
-    import tssw.modes.expression  # noqa: F401
-    import tssw.pipeline  # noqa: F401
-    import tssw.video  # noqa: F401
-
-    return os.getpid()
-
-
-def _collect(futures: dict, events, on_event, cancel, stop, entry_of) -> list[dict]:
-    """Wait for the futures of the jobs, forwarding worker events; ``stop()`` on cancel."""
-    results: dict[int, dict] = {}
-    stopped = False
-    try:
-        while len(results) < len(futures):
-            if cancel.is_set() and not stopped:
-                stopped = True
-                stop()
-            _drain(events, on_event, timeout=0.1)
-            for f, job in futures.items():
-                if job.index in results or not f.done():
-                    continue
-                results[job.index] = entry_of(f, job)
-                _drain(events, on_event, timeout=0)
-                on_event(("end", job.index, results[job.index], None))
-    except BaseException:
-        if not stopped:
-            stop()
-        raise
-    return [results[j.index] for j in futures.values()]
-
-
-def _drain(events, on_event, timeout: float) -> None:
-    try:
-        item = events.get(timeout=timeout) if timeout else events.get_nowait()
-        while True:
-            on_event(item)
-            item = events.get_nowait()
-    except queue.Empty:
-        pass
-
-
-def _future_entry(f, job: Job) -> dict:
-    if f.cancelled():
-        return _stub(job, "cancelled", "the batch was stopped before this clip started")
-    exc = f.exception()
-    if exc is not None:  # the worker process died (killed, out of memory)
-        return _stub(job, "failed", f"the worker failed: {_one_line(exc)}")
-    return f.result()
-
-
 def _stub(job: Job, status: str, reason: str, worker: str = "") -> dict:
     return {"input": job.input, "output": job.output, "status": status, "frames": 0,
             "faces": 0, "seconds": 0.0, "fps": 0.0, "reason": reason, "worker": worker}  # fmt: skip
 
 
-# ---- Dask distributed -------------------------------------------------------------------
-class _DaskCancel:
-    """``is_set()`` of a named ``distributed.Event``, asked at most every 0.5 s."""
+def __getattr__(name):  # the executors live in tssw.batch_executors (imported when used)
+    if name in ("LocalPool", "DaskExecutor", "executor_for", "warm_up"):
+        from tssw import batch_executors
 
-    def __init__(self, name: str):
-        from distributed import Event
-
-        self.event, self.last, self.value = Event(name), 0.0, False
-
-    def is_set(self) -> bool:
-        now = time.monotonic()
-        if not self.value and now - self.last > 0.5:
-            self.last = now
-            self.value = bool(self.event.is_set())
-        return self.value
-
-
-def _dask_task(job: Job, overwrite: bool, run_id: str, threads_on_host: dict) -> dict:
-    import cv2
-    from distributed import get_worker
-
-    worker = get_worker()
-    busy = threads_on_host.get(worker.ip) or threads_on_host.get(worker.address) or 1
-    cv2.setNumThreads(max(1, (os.cpu_count() or 1) // busy))
-    topic = f"tssw-batch-{run_id}"
-    name = f"{worker.address} ({socket.gethostname()})"
-    worker.log_event(topic, ("start", job.index, None, None))
-    send = _Throttled(lambda d, t: worker.log_event(topic, ("frames", job.index, d, t)), 0.5)
-    cancel = _DaskCancel(f"tssw-cancel-{run_id}")
-    return run_job(job, overwrite=overwrite, progress=send, cancel=cancel, worker=name)
-
-
-class DaskExecutor:
-    """Clips as tasks on a Dask distributed cluster (``tcp://HOST:PORT`` or a Client)."""
-
-    def __init__(self, scheduler):
-        self.scheduler = scheduler
-        self.name = f"dask cluster {getattr(scheduler, 'scheduler', None) and scheduler.scheduler.address or scheduler}"
-
-    def _client(self):
-        try:
-            from distributed import Client
-        except ImportError:
-            raise BatchError("--scheduler needs dask[distributed] installed") from None
-        if not isinstance(self.scheduler, str):
-            return self.scheduler, False
-        try:
-            return Client(self.scheduler, timeout="10s"), True
-        except (OSError, TimeoutError) as exc:
-            raise BatchError(
-                f"cannot reach the Dask scheduler at {self.scheduler} ({_one_line(exc)})"
-            ) from None
-
-    def slots(self) -> int:
-        """How many tasks the cluster runs at once (its workers' threads)."""
-        client, own = self._client()
-        try:
-            return max(1, sum(_threads_per_host(client).values()))
-        finally:
-            if own:
-                client.close()
-
-    def run(self, jobs, overwrite, on_event, cancel) -> list[dict]:
-        from distributed import Event
-
-        client, own = self._client()
-        run_id = uuid.uuid4().hex[:12]
-        events: queue.Queue = queue.Queue()
-        topic = f"tssw-batch-{run_id}"
-        client.subscribe_topic(topic, lambda ev: events.put(ev[1]))
-        stop = Event(f"tssw-cancel-{run_id}", client=client)
-        cv_threads = _threads_per_host(client)
-        try:
-            futures = {
-                client.submit(_dask_task, job, overwrite, run_id, cv_threads, pure=False,
-                              key=f"tssw-{run_id}-{job.index}"): job
-                for job in jobs
-            }  # fmt: skip
-            # running clips stop at their next check, queued ones as they start
-            return _collect(futures, events, on_event, cancel, stop.set, _dask_entry)
-        finally:
-            client.unsubscribe_topic(topic)
-            if own:
-                client.close()
-
-
-def _dask_entry(f, job: Job) -> dict:
-    if f.status == "error":
-        return _stub(job, "failed", f"the task failed: {_one_line(f.exception())}")
-    if f.status == "cancelled":
-        return _stub(job, "cancelled", "the task was cancelled")
-    return f.result()
-
-
-def _threads_per_host(client) -> dict:
-    """OpenCV threads per worker on each host: its cores over the Dask threads it runs."""
-    hosts: dict = {}
-    for w in client.scheduler_info(n_workers=-1)["workers"].values():
-        host = w.get("host")
-        hosts[host] = hosts.get(host, 0) + int(w.get("nthreads", 1))
-    return hosts
-
-
-def executor_for(workers=None, scheduler=None):
-    """The executor the options ask for (``scheduler`` or ``$TSSW_DASK_SCHEDULER`` wins)."""
-    scheduler = scheduler or os.environ.get("TSSW_DASK_SCHEDULER") or None
-    return DaskExecutor(scheduler) if scheduler else LocalPool(workers)
+        return getattr(batch_executors, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 # ---- the batch -------------------------------------------------------------------------

@@ -41,9 +41,9 @@ def _landmarks(job, cancel):
     return None
 
 
-def _split(job, parts, min_chunk, cancel):
+def _split(job, parts, min_chunk, cancel, executor):
     """(pieces, number of cuts, video info, landmarks) of a job, or None to run it whole."""
-    from tssw.chunks import find_cuts, plan_chunks
+    from tssw.chunks import clip_cuts, plan_chunks
     from tssw.pipeline import parse_range
     from tssw.video import open_video
 
@@ -53,7 +53,8 @@ def _split(job, parts, min_chunk, cancel):
     if b - a < 2 * min_chunk:
         return None
     landmarks = _landmarks(job, cancel)
-    cuts = find_cuts(job.input, a, b, cancel)
+    # the cut search decodes the clip once, in ``parts`` stretches on the workers (cached)
+    cuts = [c for c in clip_cuts(job.input, parts, cancel, executor.map) if a < c < b]
     pieces = plan_chunks(cuts, a, b, parts, min_chunk)
     return (pieces, len(cuts), info, landmarks) if len(pieces) > 1 else None
 
@@ -68,7 +69,7 @@ def run_split(jobs, executor, overwrite, on_event, cancel, parts, min_chunk) -> 
         plan = None
         if overwrite or not os.path.exists(job.output):
             try:
-                plan = _split(job, parts, min_chunk, cancel)
+                plan = _split(job, parts, min_chunk, cancel, executor)
             except (TsswError, ValueError, OSError):
                 plan = None  # the clip's own task reports the problem
         if plan is None:

@@ -69,6 +69,52 @@ def find_cuts(path, a: int, b: int, cancel=None) -> list[int]:
         return [a + i for i in detect_cuts(frames(reader)) if 0 < i < b - a]
 
 
+def _cache_path(path, info):
+    from tssw.landmarks.sequence import VideoIdentity
+    from tssw.pipeline import cache_dir
+
+    identity = VideoIdentity.from_info(info, str(path))
+    key = (identity.content_hash or "nohash").split(":")[-1][:24]
+    return cache_dir() / f"{key}-{identity.frame_count}-cuts.json"
+
+
+def clip_cuts(path, segments=None, cancel=None, run=None) -> list[int]:
+    """Every shot cut of ``path`` (frame indices), cached beside its landmarks.
+
+    ``segments`` (default 1) searches that many stretches of the clip at once through
+    ``run(fn, argument tuples) -> results`` (an executor's ``map``); each stretch starts one
+    frame early so every pair of neighbouring frames is compared exactly once.
+    """
+    import json
+
+    from tssw.video import open_video
+
+    with open_video(str(path)) as reader:
+        info = reader.info
+    n = info.frame_count
+    cached = _cache_path(path, info)
+    try:
+        return [int(c) for c in json.loads(cached.read_text())["cuts"]]
+    except (OSError, ValueError, KeyError, TypeError):
+        pass  # not cached yet (or damaged): search
+    k = max(1, min(int(segments or 1), n // 100 or 1))
+    edges = [round(n * i / k) for i in range(k + 1)]
+    items = [(str(path), max(0, s - 1), e) for s, e in zip(edges[:-1], edges[1:], strict=True)]
+    if run is None or k == 1:
+        found = [find_cuts(*item, cancel=cancel) for item in items]
+    else:
+        found = run(find_cuts, items)
+    cuts = sorted({c for part in found for c in part})
+    try:
+        cached.parent.mkdir(parents=True, exist_ok=True)
+        tmp = cached.with_name(f".{cached.name}.{uuid.uuid4().hex[:8]}")
+        tmp.write_text(json.dumps({"cuts": cuts}))
+        os.replace(tmp, cached)
+    except OSError:
+        pass  # a read-only cache only costs a new search next time
+    return cuts
+
+
 def plan_chunks(cuts, a: int, b: int, parts: int, min_frames: int = 250) -> list[tuple[int, int]]:
     """Split ``[a, b)`` at some of ``cuts`` into at most ``parts`` chunks of similar length.
 

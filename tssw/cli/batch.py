@@ -114,10 +114,11 @@ def run(args) -> int:
 
     old = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
-        report = batch.run_batch(jobs, args.outdir, executor, overwrite=args.overwrite,
-                                 on_event=_Display(jobs), cancel=cancel,
-                                 split=executor.slots() if args.split else None,
-                                 min_chunk=args.min_chunk)  # fmt: skip
+        with executor:
+            report = batch.run_batch(jobs, args.outdir, executor, overwrite=args.overwrite,
+                                     on_event=_Display(jobs), cancel=cancel,
+                                     split=executor.slots() if args.split else None,
+                                     min_chunk=args.min_chunk)  # fmt: skip
     finally:
         for sig, handler in old.items():
             signal.signal(sig, handler)

@@ -1,0 +1,189 @@
+"""Long clip split at shot cuts: one piece vs chunks on 2 workers (speed, frames, seams).
+
+The clip is 4,800 frames (64 shots) cut from the shared GRID clips in turn, 360x288 at
+25 fps with their audio, encoded once and kept in ``~/.cache/tssw/bench``. Its landmarks
+are tracked once before timing (cached, like a rerun). "One piece" is
+:func:`tssw.pipeline.render` of the whole clip; "split" is :func:`tssw.batch.run_batch`
+with ``split`` on a warm process pool (cut detection and the join included). Then the two
+outputs are compared: frame count, every frame's timestamp, the audio packets, and at each
+join the change the render adds between neighbouring frames (output minus input mean
+absolute difference) against the same figure everywhere else (target: no larger).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+import time
+from fractions import Fraction
+from pathlib import Path
+
+import numpy as np
+
+GRID = Path("/work/shared/data/videos/grid")
+SHOT = 75  # frames of one GRID clip
+RATE = 44100
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--frames", type=int, default=4800, help="clip length (4800)")
+    parser.add_argument("--workers", type=int, default=2, help="pool workers (2)")
+    parser.add_argument("--min-chunk", type=int, default=250, help="shortest chunk (250)")
+
+
+def _shot_audio(path) -> np.ndarray:
+    import av
+
+    resampler = av.AudioResampler(format="s16", layout="stereo", rate=RATE)
+    parts = []
+    with av.open(str(path)) as c:
+        for frame in c.decode(c.streams.audio[0]):
+            for f in resampler.resample(frame):
+                parts.append(f.to_ndarray().reshape(-1, 2))
+    a = np.concatenate(parts) if parts else np.zeros((0, 2), np.int16)
+    n = SHOT * RATE // 25
+    return np.pad(a[:n], ((0, max(0, n - len(a))), (0, 0)))
+
+
+def make_clip(path: Path, n_frames: int) -> Path:
+    """Write the long clip (H.264 + AAC) from the GRID clips in turn."""
+    import av
+
+    from tssw.video import open_video
+
+    clips = sorted(GRID.glob("*.mpg"))
+    if not clips:
+        raise FileNotFoundError(f"{GRID}: no GRID clips")
+    tmp = path.with_name(path.name + ".part")
+    with av.open(str(tmp), "w", format="mp4") as out:
+        v = out.add_stream("libx264", rate=25)
+        v.width, v.height, v.pix_fmt = 360, 288, "yuv420p"
+        v.options = {"crf": "16", "preset": "ultrafast", "keyint": "25"}
+        a = out.add_stream("aac", rate=RATE, layout="stereo")
+        written, shot, samples = 0, 0, 0
+        while written < n_frames:
+            src = clips[shot % len(clips)]
+            with open_video(str(src)) as r:
+                for _, f in r.frames(0, min(SHOT, n_frames - written)):
+                    frame = av.VideoFrame.from_ndarray(np.ascontiguousarray(f[:288, :360]),
+                                                       format="bgr24")  # fmt: skip
+                    frame.pts = written
+                    for p in v.encode(frame.reformat(format="yuv420p")):
+                        out.mux(p)
+                    written += 1
+            audio = _shot_audio(src)
+            for k in range(0, len(audio), 1024):
+                af = av.AudioFrame.from_ndarray(audio[k : k + 1024].reshape(1, -1),
+                                                format="s16", layout="stereo")  # fmt: skip
+                af.sample_rate, af.pts, af.time_base = RATE, samples, Fraction(1, RATE)
+                samples += af.samples
+                for p in a.encode(af):
+                    out.mux(p)
+            shot += 1
+        for s in (v, a):
+            for p in s.encode(None):
+                out.mux(p)
+    os.replace(tmp, path)
+    return path
+
+
+def _compare(source, one, split, joins) -> dict:
+    """Timestamps, audio and the render's added neighbour change of two outputs."""
+    import av
+
+    def frames(path):
+        with av.open(str(path)) as c:
+            for f in c.decode(c.streams.video[0]):
+                yield float(f.pts * f.time_base), f.to_ndarray(format="bgr24").astype(np.int16)
+
+    def audio(path):
+        with av.open(str(path)) as c:
+            h = hashlib.sha1()
+            for p in c.demux(c.streams.audio[0]):
+                if p.size:
+                    h.update(bytes(p))
+            return h.hexdigest()
+
+    ts_one, ts_split, added, prev = [], [], [], None
+    for (t1, _), (t2, f2), (_, f0) in zip(frames(one), frames(split), frames(source),
+                                          strict=False):  # fmt: skip
+        ts_one.append(t1)
+        ts_split.append(t2)
+        if prev is not None:
+            out_change = np.abs(f2 - prev[0]).mean()
+            in_change = np.abs(f0 - prev[1]).mean()
+            added.append(abs(out_change - in_change))
+        prev = (f2, f0)
+    added = np.array(added)  # added[t - 1]: between frames t - 1 and t
+    at_joins = np.array([added[j - 1] for j in joins])
+    mask = np.ones(len(added), bool)
+    mask[[j - 1 for j in joins]] = False
+    return {
+        "frames_one": len(ts_one), "frames_split": len(ts_split),
+        "timestamps_equal": ts_one == ts_split, "audio_equal": audio(one) == audio(split),
+        "added_at_joins": at_joins.tolist(), "added_elsewhere_max": float(added[mask].max()),
+        "added_elsewhere_median": float(np.median(added[mask])),
+    }  # fmt: skip
+
+
+def run(args) -> dict:
+    from tssw import batch, presets
+    from tssw.chunks import clip_cuts, plan_chunks
+    from tssw.pipeline import cache_dir, clip_landmarks, render
+
+    folder = cache_dir().parent / "bench"
+    folder.mkdir(parents=True, exist_ok=True)
+    clip = folder / f"grid_long_{args.frames}.mp4"
+    if not clip.is_file():
+        t0 = time.perf_counter()
+        make_clip(clip, args.frames)
+        print(f"made {clip} in {time.perf_counter() - t0:.1f} s", flush=True)
+    t0 = time.perf_counter()
+    clip_landmarks(clip)
+    print(f"landmarks (cached after the first run): {time.perf_counter() - t0:.1f} s", flush=True)
+    from tssw.chunks import _cache_path
+    from tssw.video import open_video
+
+    with open_video(str(clip)) as r:
+        cut_cache = _cache_path(clip, r.info)
+    look = presets.from_dict({"format": "tssw-preset", "version": 1, "mode": "expression",
+                              "params": {"c": 1.3}})  # fmt: skip
+    with tempfile.TemporaryDirectory(prefix="tssw-bench-chunks-") as tmp:
+        one = Path(tmp) / "one.mp4"
+        t0 = time.perf_counter()
+        render(clip, one, "expression", {"c": 1.3})
+        t_one = time.perf_counter() - t0
+        print(f"one piece: {t_one:.1f} s", flush=True)
+        jobs = batch.plan([str(clip)], Path(tmp) / "split", look)
+        with batch.LocalPool(args.workers) as pool:
+            pool.start()
+            cut_cache.unlink(missing_ok=True)  # the timed split searches the cuts itself
+            t0 = time.perf_counter()
+            report = batch.run_batch(jobs, Path(tmp) / "split", pool, split=args.workers,
+                                     min_chunk=args.min_chunk)  # fmt: skip
+            t_split = time.perf_counter() - t0
+            cut_cache.unlink(missing_ok=True)
+            t0 = time.perf_counter()
+            cuts = clip_cuts(clip, args.workers, None, pool.map)
+            t_cuts = time.perf_counter() - t0
+        pieces = plan_chunks(cuts, 0, args.frames, args.workers, args.min_chunk)
+        joins = [s for s, _ in pieces[1:]]
+        entry = report["clips"][0]
+        if entry["status"] != "done":
+            raise RuntimeError(f"split render {entry['status']}: {entry['reason']}")
+        print(f"split on {args.workers} workers: {t_split:.1f} s", flush=True)
+        cmp = _compare(clip, one, jobs[0].output, joins)
+    print(f"\n{args.frames}-frame clip, {len(cuts)} cuts found in {t_cuts:.1f} s on "
+          f"{args.workers} workers (part of the split time); chunks {pieces}")  # fmt: skip
+    print(f"one piece {t_one:.1f} s, split {t_split:.1f} s on {args.workers} workers: "
+          f"speed-up {t_one / t_split:.2f}x (target >= 1.60x)")  # fmt: skip
+    print(f"frames {cmp['frames_one']} vs {cmp['frames_split']}; timestamps equal: "
+          f"{cmp['timestamps_equal']}; audio packets equal: {cmp['audio_equal']}")  # fmt: skip
+    print("added neighbour change (grey levels) at the joins: "
+          + ", ".join(f"{v:.3f}" for v in cmp["added_at_joins"])
+          + f"; elsewhere median {cmp['added_elsewhere_median']:.3f}, "
+          f"max {cmp['added_elsewhere_max']:.3f} (target: joins <= max elsewhere)")  # fmt: skip
+    return {"frames": args.frames, "cuts": cuts, "chunks": pieces, "seconds_one": t_one,
+            "seconds_split": t_split, "seconds_cuts": t_cuts, "speedup": t_one / t_split,
+            **cmp}  # fmt: skip
