@@ -17,8 +17,13 @@ ACTIONS = (
     ("&File", None, None, None, None),
     ("&File", "export", "&Export video...", "Ctrl+E", "export_dialog"),
     ("&File", "export_landmarks", "Export &landmarks...", "", "export_landmarks_dialog"),
-    ("&File", "export_measurements", "Export &measurements (JSON)...", "",
-     "export_measurements_dialog"),  # fmt: skip
+    (
+        "&File",
+        "export_measurements",
+        "Export &measurements (JSON)...",
+        "",
+        "export_measurements_dialog",
+    ),  # fmt: skip
     ("&File", None, None, None, None),
     ("&File", "quit", "&Quit", QKeySequence.StandardKey.Quit, "close"),
     ("&Edit", "undo", "&Undo", QKeySequence.StandardKey.Undo, "undo"),

@@ -86,7 +86,7 @@ def main(argv=None) -> int:
     folder = tempfile.mkdtemp(prefix="tssw-bench-")
     clip = os.path.join(folder, "sample_720p.mp4")
     make_720p(clip, 30 if args.quick else 75)
-    from app.detector import preload
+    from app.workers.detector import preload
 
     t_load = time.perf_counter()
     preload()  # what the window's session does at startup, before it is shown

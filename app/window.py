@@ -18,17 +18,18 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from app import actions, files, undo
-from app.curves import ClipCurves
+from app import actions
 from app.panels.editing import EditingPanel
 from app.panels.modes import ModePanel
 from app.panels.solver import SolverPanel, ViewPanel
-from app.playback import Playback
-from app.session import Session
-from app.surfaces import SurfacePlots
-from app.timeline import Timeline
-from app.viewer import FrameViewer
+from app.project import files, undo
+from app.views.curves import ClipCurves
+from app.views.surfaces import SurfacePlots
+from app.views.timeline import Timeline
+from app.views.viewer import FrameViewer
 from app.window_files import IMAGE_EXT, VIDEO_EXT, FileActions
+from app.workers.playback import Playback
+from app.workers.session import Session
 
 __all__ = ["IMAGE_EXT", "VIDEO_EXT", "MainWindow"]
 

@@ -12,7 +12,8 @@ import os
 
 from PySide6.QtWidgets import QFileDialog, QMessageBox
 
-from app import files, project_io
+from app.project import files
+from app.project import io as project_io
 from tssw.errors import TsswError
 
 VIDEO_EXT = (".mp4", ".mov", ".avi", ".mpg", ".mpeg", ".mkv", ".wmv", ".m4v", ".webm")
@@ -139,17 +140,17 @@ class FileActions:
         return True
 
     def export_dialog(self) -> None:
-        from app.export import export_dialog
+        from app.workers.export import export_dialog
 
         export_dialog(self)
 
     def export_landmarks_dialog(self) -> None:
-        from app.export import export_landmarks_dialog
+        from app.workers.export import export_landmarks_dialog
 
         export_landmarks_dialog(self)
 
     def export_measurements_dialog(self) -> None:
-        from app.export import export_measurements_dialog
+        from app.workers.export import export_measurements_dialog
 
         export_measurements_dialog(self)
 

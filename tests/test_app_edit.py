@@ -109,7 +109,7 @@ def test_save_and_reload_project(qtbot, window, tmp_path):  # noqa: F811
 
 
 def test_export_a_short_range(qtbot, window, tmp_path):  # noqa: F811
-    from app.export import start_export
+    from app.workers.export import start_export
     from tssw.video import open_video
 
     win = window

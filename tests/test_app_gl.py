@@ -15,7 +15,7 @@ SCRIPT = textwrap.dedent(
     import numpy as np
     from PySide6.QtWidgets import QApplication
     app = QApplication([])
-    from app.surfaces import SurfacePlots, gl_available
+    from app.views.surfaces import SurfacePlots, gl_available
     ok, why = gl_available()
     if not ok:
         print("NO-GL", why); sys.exit(3)

@@ -13,7 +13,7 @@ from tests.app_fixtures import (  # noqa: F401
 
 
 def test_measurements_export_as_json(qtbot, window, tmp_path):  # noqa: F811
-    from app.export import write_measurements
+    from app.workers.export import write_measurements
 
     win = window
     open_sample(qtbot, win)

@@ -16,7 +16,7 @@ from tests.app_fixtures import (  # noqa: F401
 
 
 def test_autosave_is_recovered_after_a_crash(qtbot, window, monkeypatch):  # noqa: F811
-    from app import files
+    from app.project import files
     from app.window import MainWindow
 
     open_sample(qtbot, window)
@@ -44,7 +44,7 @@ def test_autosave_is_recovered_after_a_crash(qtbot, window, monkeypatch):  # noq
 
 
 def test_declining_recovery_discards_the_autosave(qtbot, window, monkeypatch):  # noqa: F811
-    from app import files
+    from app.project import files
 
     open_sample(qtbot, window)
     window.project.set_params(beta=7.0)

@@ -67,7 +67,7 @@ def test_retrack_after_a_newer_step_is_its_own_step_and_stops_at_a_correction(
     qtbot,
     window,  # noqa: F811
 ):
-    from app import undo
+    from app.project import undo
 
     win = window
     open_sample(qtbot, win)

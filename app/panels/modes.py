@@ -21,7 +21,7 @@ from PySide6.QtWidgets import (
 )
 
 from app.panels._binding import bind, labeled_slider
-from app.project import MODES, Project
+from app.project.model import MODES, Project
 
 LABELS = {
     "expression": "Expression",

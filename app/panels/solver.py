@@ -16,8 +16,8 @@ from PySide6.QtWidgets import (
 )
 
 from app.panels._binding import bind, labeled_slider
-from app.project import METHODS, Project
-from app.viewer import VIEWS
+from app.project.model import METHODS, Project
+from app.views.viewer import VIEWS
 
 OVERLAYS = (
     ("landmarks", "landmarks Q_t"),

@@ -2,7 +2,7 @@
 tracker (``FaceTracker.follow`` on a worker) up to the next hand-corrected frame.
 
 A new drag abandons a running re-track; the results join the drag's undo step
-(:func:`app.undo.add_retracked`), so one undo restores every frame the drag changed.
+(:func:`app.project.undo.add_retracked`), so one undo restores every frame the drag changed.
 """
 
 from __future__ import annotations
@@ -10,8 +10,9 @@ from __future__ import annotations
 import numpy as np
 from PySide6.QtCore import QObject, Signal
 
-from app import analysis, undo
-from app.workers import start_generator, wait_for
+from app.project import undo
+from app.workers import analysis
+from app.workers.threads import start_generator, wait_for
 
 
 class Retracker(QObject):

@@ -13,7 +13,7 @@ import tempfile
 
 import numpy as np
 
-from app.project import MODE_DEFAULTS, MODES, Project
+from app.project.model import MODE_DEFAULTS, MODES, Project
 from tssw.errors import TsswError
 
 FORMAT = "tssw-studio-project"

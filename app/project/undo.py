@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from PySide6.QtGui import QUndoCommand, QUndoStack
 
-from app.project import Project
+from app.project.model import Project
 
 
 def _copy(a: np.ndarray | None) -> np.ndarray | None:

@@ -2,7 +2,7 @@
 
 It opens clips, starts the landmark and warp analyses, turns every model change into a
 preview request (newest wins) and routes results back to the views. No engine work runs
-here: it all happens in :mod:`app.engine` / :mod:`app.analysis` on worker threads.
+here: it all happens in :mod:`app.workers.engine` / :mod:`app.workers.analysis` on worker threads.
 """
 
 from __future__ import annotations
@@ -13,11 +13,11 @@ import numpy as np
 from PySide6.QtCore import QObject, QThreadPool, QTimer, Signal
 from PySide6.QtGui import QUndoStack
 
-from app import analysis, detector
-from app.engine import FrameRequest, PreviewSpec, snapshot_points
-from app.project import Project
-from app.retrack import Retracker
-from app.workers import PreviewService, start_generator, wait_for
+from app.project.model import Project
+from app.workers import analysis, detector
+from app.workers.engine import FrameRequest, PreviewSpec, snapshot_points
+from app.workers.retrack import Retracker
+from app.workers.threads import PreviewService, start_generator, wait_for
 
 
 class Session(QObject):

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.detector import shared_detector
-from app.engine import make_mode, open_clip, spec_clip
+from app.workers.detector import shared_detector
+from app.workers.engine import make_mode, open_clip, spec_clip
 from tssw.errors import TsswError
 from tssw.modes.base import warp_rows
 
@@ -28,7 +28,7 @@ def open_for_editing(path: str):
         computer and a second reader for the frame worker (the frame index is cached by
         the engine, so the second reader costs a container open, not a decode).
     """
-    from app.engine import PreviewComputer
+    from app.workers.engine import PreviewComputer
 
     try:
         reader, info = open_clip(path)

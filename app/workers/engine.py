@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from app.project import ClipInfo
+from app.project.model import ClipInfo
 from tssw.errors import TsswError
 from tssw.modes.base import Clip, GeometricMode, warp_rows
 

@@ -18,7 +18,7 @@ from PySide6.QtWidgets import (
     QGraphicsView,
 )
 
-from app.overlays import make_overlays
+from app.views.overlays import make_overlays
 
 VIEWS = ("edited", "original", "split")
 

@@ -129,7 +129,7 @@ class PreviewService(QObject):
     Signals
     -------
     frame_ready(request, frame) : the original frame for ``request.t`` ((H, W, 3) BGR).
-    preview_ready(request, result) : the computed preview (see ``app.engine.PreviewResult``).
+    preview_ready(request, result) : the computed preview (see ``app.workers.engine.PreviewResult``).
     failed(str) : an engine error for one request (shown in the status bar).
     crashed(str) : an unexpected error: a worker stopped (shown in a message box).
     """

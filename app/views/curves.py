@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pyqtgraph as pg
 
-from app.project import Project
+from app.project.model import Project
 
 CURVES = (
     ("speed", "landmark speed (px/frame)", "#66bb6a"),

@@ -6,8 +6,8 @@ import os
 
 from PySide6.QtCore import QSettings, QStandardPaths
 
-from app import project_io
-from app.project import Project
+from app.project import io as project_io
+from app.project.model import Project
 
 MAX_RECENT = 8
 

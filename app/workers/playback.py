@@ -12,7 +12,7 @@ from collections import deque
 
 from PySide6.QtCore import QObject, QTimer, Signal
 
-from app.project import Project
+from app.project.model import Project
 
 SHUTTLE = (1, 2, 4, 8)
 

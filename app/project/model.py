@@ -2,7 +2,7 @@
 
 Views never talk to each other; they listen to this model's signals and call its setters.
 The model holds numpy arrays and plain values only, so a snapshot of it can be handed to a
-worker thread (see :mod:`app.workers`) without sharing Qt objects.
+worker thread (see :mod:`app.workers.threads`) without sharing Qt objects.
 
 Coordinates are ``(x, y)`` pixels, 0-based, as everywhere in ``tssw``.
 """

@@ -15,7 +15,7 @@ from PySide6.QtCore import QObject, Qt, Signal
 from PySide6.QtWidgets import QFileDialog, QMessageBox, QProgressDialog
 from superqt.utils import thread_worker
 
-from app.engine import clip_forehead, mode_kwargs
+from app.workers.engine import clip_forehead, mode_kwargs
 from tssw.errors import Cancelled, TsswError
 
 

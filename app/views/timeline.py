@@ -11,7 +11,7 @@ from PySide6.QtCore import QRectF, QSize, Qt
 from PySide6.QtGui import QColor, QImage, QPainter, QPen, QPixmap
 from PySide6.QtWidgets import QSizePolicy, QWidget
 
-from app.project import Project
+from app.project.model import Project
 
 MARK_COLOURS = {
     "no_face": QColor("#ef5350"),

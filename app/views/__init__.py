@@ -1,0 +1,1 @@
+"""Viewer widgets: frame viewer, overlays, timeline, curves, 3D surfaces."""
