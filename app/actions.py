@@ -25,6 +25,10 @@ ACTIONS = (
         "export_measurements_dialog",
     ),  # fmt: skip
     ("&File", None, None, None, None),
+    ("&File", "add_to_queue", "Add to &queue...", "Ctrl+Shift+Q", "add_to_queue"),
+    ("&File", "batch", "&Batch...", "Ctrl+B", "batch_dialog"),
+    ("&File", "save_preset", "Save p&reset...", "", "save_preset_dialog"),
+    ("&File", None, None, None, None),
     ("&File", "quit", "&Quit", QKeySequence.StandardKey.Quit, "close"),
     ("&Edit", "undo", "&Undo", QKeySequence.StandardKey.Undo, "undo"),
     ("&Edit", "redo", "&Redo", QKeySequence.StandardKey.Redo, "redo"),

@@ -28,6 +28,7 @@ from app.views.surfaces import SurfacePlots
 from app.views.timeline import Timeline
 from app.views.viewer import FrameViewer
 from app.window_files import IMAGE_EXT, VIDEO_EXT, FileActions
+from app.window_queue import QueueActions
 from app.workers.playback import Playback
 from app.workers.session import Session
 
@@ -49,7 +50,7 @@ def _collect_garbage_on_the_gui_thread() -> None:
         _GUI_THREAD_GC = GarbageCollector(interval=0.5)
 
 
-class MainWindow(FileActions, QMainWindow):
+class MainWindow(FileActions, QueueActions, QMainWindow):
     """TSSW Studio's window. ``quiet=True`` collects messages in ``self.messages`` instead
     of showing modal boxes (for tests and scripted runs)."""
 
@@ -74,6 +75,7 @@ class MainWindow(FileActions, QMainWindow):
         self.timeline = Timeline(p)
         self.curves = ClipCurves(p)
         self._docks()
+        self._queue_dock()
         self.actions = actions.install(self)
         self._status_bar()
         self._wire()
@@ -404,6 +406,7 @@ class MainWindow(FileActions, QMainWindow):
         s.setValue("geometry", self.saveGeometry())
         s.setValue("window_state", self.saveState())
         self.session.close()
+        self.render_queue.shutdown()
         if not self.quiet:
             files.clear_autosave()
         super().closeEvent(event)

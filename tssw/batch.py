@@ -351,6 +351,7 @@ def run_batch(
     cancel=None,
     split=None,
     min_chunk: int = 250,
+    write: bool = True,
 ) -> dict:
     """Render ``jobs`` with ``executor``; write and return the report.
 
@@ -359,7 +360,8 @@ def run_batch(
     stops the batch: running clips stop without leaving a file, queued ones are reported
     ``cancelled``; a rerun with the same outputs skips what is done. ``split`` (a number of
     parts, e.g. the workers) cuts clips of at least ``2 * min_chunk`` frames at shot cuts
-    into chunks rendered in parallel and joined (:mod:`tssw.chunks`).
+    into chunks rendered in parallel and joined (:mod:`tssw.chunks`). ``write=False``
+    returns the report without writing ``OUTDIR/batch-report.json``.
     """
     cancel = cancel or threading.Event()
     on_event = on_event or (lambda ev: None)
@@ -383,7 +385,8 @@ def run_batch(
         "summary": summary,
         "clips": entries,
     }
-    write_report(report, os.path.join(os.path.abspath(str(outdir)), REPORT_NAME))
+    if write:
+        write_report(report, os.path.join(os.path.abspath(str(outdir)), REPORT_NAME))
     return report
 
 
