@@ -122,8 +122,18 @@ def _message(exc: pydantic.ValidationError) -> str:
     return f"{where}: {msg}{more}" if where else msg + more
 
 
-def from_dict(data, base_dir=None, *, source: str = "preset") -> Preset:
-    """Validate a preset document (a dict); relative paths are resolved against ``base_dir``."""
+def from_dict(data, base_dir=None, *, source: str | None = "preset") -> Preset:
+    """Validate a preset document (a dict); relative paths are resolved against ``base_dir``.
+    Messages start with ``source:`` (none when ``source`` is None)."""
+    try:
+        return _from_dict(data, base_dir, source or "preset")
+    except PresetError as exc:
+        if source is None:
+            raise PresetError(str(exc).removeprefix("preset: ")) from None
+        raise
+
+
+def _from_dict(data, base_dir, source: str) -> Preset:
     if not isinstance(data, dict):
         raise PresetError(f"{source}: a preset is a JSON object, got {type(data).__name__}")
     if data.get("format") != FORMAT:

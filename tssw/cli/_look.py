@@ -70,4 +70,4 @@ def look_from_args(args) -> presets.Preset:
             value = getattr(base, key)
         if value is not None:
             doc[key] = value
-    return presets.from_dict(doc, source="options")
+    return presets.from_dict(doc, source=None)
