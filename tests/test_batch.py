@@ -227,3 +227,27 @@ def test_split_at_cuts_joins_without_seam(tmp_path):
     added = [abs(np.abs(joined[t] - joined[t - 1]).mean() - np.abs(source[t] - source[t - 1]).mean())
              for t in range(1, 120)]  # fmt: skip
     assert added[59] <= max(added[:59] + added[60:])
+
+
+def test_sigterm_stops_the_batch_cleanly(clips, tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-c", "import sys; from tssw.cli import main; sys.exit(main())", "batch", str(clips / "grid.mpg"), "-o", str(out),
+           "--mode", "expression", "--workers", "1"]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    # the render has started once its temporary output exists
+    while not (out.is_dir() and any(p.name.endswith(".part") for p in out.iterdir())):
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    assert sorted(os.listdir(out)) == ["batch-report.json"]  # nothing half-written
+    report = json.loads((out / "batch-report.json").read_text())
+    assert report["clips"][0]["status"] == "cancelled"
+    assert "0 done" in stdout and "stopping" in stderr

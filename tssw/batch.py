@@ -146,9 +146,10 @@ def _job_entry(fields: dict, base: str, where: str) -> tuple[str, dict, str]:
     if not fields.get("input"):
         raise BatchError(f"{where}: no input clip")
     over = dict(fields)
-    params = dict(over.pop("params", None) or {})
+    params = over.pop("params", None) or {}
     if not isinstance(params, dict):
         raise BatchError(f"{where}: params must be an object")
+    params = dict(params)
     params.update({k: over.pop(k) for k in list(over) if k in PARAM_KEYS})
 
     def rel(v):

@@ -70,6 +70,12 @@ class _Display:
             self._clip_line(i, a)
         self._overall(force=kind == "end")
 
+    def close(self) -> None:
+        """End the overall line (on a terminal)."""
+        if self.tty:
+            self.stream.write("\n")
+            self.stream.flush()
+
     def _clip_line(self, i, e) -> None:
         name = os.path.basename(self.jobs[i].input)
         if e["status"] == "done":
@@ -114,11 +120,13 @@ def run(args) -> int:
 
     old = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
+        display = _Display(jobs)
         with executor:
             report = batch.run_batch(jobs, args.outdir, executor, overwrite=args.overwrite,
-                                     on_event=_Display(jobs), cancel=cancel,
+                                     on_event=display, cancel=cancel,
                                      split=executor.slots() if args.split else None,
                                      min_chunk=args.min_chunk)  # fmt: skip
+        display.close()
     finally:
         for sig, handler in old.items():
             signal.signal(sig, handler)
