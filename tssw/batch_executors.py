@@ -98,6 +98,9 @@ class LocalPool:
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
+            self._events.close()
+            self._events.join_thread()
+            self._events = self._stop = None
 
     def __enter__(self):
         return self

@@ -27,17 +27,23 @@ class _Parent:
     cuts: int
     info: object
     t0: float
+    prepare_seconds: float  # landmarks made sure of and cuts found, before the chunks
 
 
-def _landmarks(job, cancel):
+def _landmarks(job, info, cancel):
     from tssw.batch import _track_landmarks
-    from tssw.pipeline import clip_landmarks
+    from tssw.landmarks.sequence import VideoIdentity
+    from tssw.pipeline import cache_dir, clip_landmarks
 
     if job.landmarks is not None:
         return job.landmarks
     if job.track is not None:
         return _track_landmarks(job.input, job.track, None, cancel)
-    clip_landmarks(job.input, cancel=cancel)  # cached: every chunk finds it
+    # Already cached (the key of tssw.pipeline.clip_landmarks): no need to read it here.
+    identity = VideoIdentity.from_info(info, job.input)
+    key = (identity.content_hash or "nohash").split(":")[-1][:24]
+    if not (cache_dir() / f"{key}-{identity.frame_count}.json").is_file():
+        clip_landmarks(job.input, cancel=cancel)  # tracked once: every chunk finds it
     return None
 
 
@@ -52,7 +58,7 @@ def _split(job, parts, min_chunk, cancel, executor):
     a, b = parse_range(job.frame_range, info.frame_count)
     if b - a < 2 * min_chunk:
         return None
-    landmarks = _landmarks(job, cancel)
+    landmarks = _landmarks(job, info, cancel)
     # the cut search decodes the clip once, in ``parts`` stretches on the workers (cached)
     cuts = [c for c in clip_cuts(job.input, parts, cancel, executor.map) if a < c < b]
     pieces = plan_chunks(cuts, a, b, parts, min_chunk)
@@ -67,6 +73,7 @@ def run_split(jobs, executor, overwrite, on_event, cancel, parts, min_chunk) -> 
     next_index = max((j.index for j in jobs), default=0) + 1
     for job in jobs:
         plan = None
+        t_prepare = time.perf_counter()
         if overwrite or not os.path.exists(job.output):
             try:
                 plan = _split(job, parts, min_chunk, cancel, executor)
@@ -75,6 +82,7 @@ def run_split(jobs, executor, overwrite, on_event, cancel, parts, min_chunk) -> 
         if plan is None:
             run.append(job)
             continue
+        prepared = time.perf_counter() - t_prepare
         pieces, cuts, info, landmarks = plan
         stem = os.path.splitext(os.path.basename(job.output))[0]
         folder = os.path.join(os.path.dirname(job.output),
@@ -87,7 +95,7 @@ def run_split(jobs, executor, overwrite, on_event, cancel, parts, min_chunk) -> 
             next_index += 1
             subs.append(sub)
         run.extend(subs)
-        parents[job.index] = _Parent(job, subs, folder, pieces, cuts, info, time.perf_counter())
+        parents[job.index] = _Parent(job, subs, folder, pieces, cuts, info, t_prepare, prepared)
     if not parents and not run:
         raise BatchError("nothing to render")
     owner = {sub.index: p for p, par in parents.items() for sub in par.subs}
@@ -145,8 +153,10 @@ def _join(p: _Parent, by_index: dict, cancel) -> dict:
             ts = reader.timestamps()
         a, b = p.pieces[0][0], p.pieces[-1][1]
         t1 = float(ts[b - 1]) + 1.0 / float(p.info.fps)
+        t_join = time.perf_counter()
         join([e["output"] for e in parts], p.job.output, source=p.job.input, fps=p.info.fps,
              t0=float(ts[a]), t1=t1, has_audio=p.info.has_audio)  # fmt: skip
+        t_join = time.perf_counter() - t_join
     except (TsswError, ValueError, OSError) as exc:
         entry["reason"] = f"joining the chunks failed: {_one_line(exc)}"
         return entry
@@ -154,5 +164,7 @@ def _join(p: _Parent, by_index: dict, cancel) -> dict:
     frames = sum(e["frames"] for e in parts)
     entry.update(status="done", frames=frames, faces=sum(e["faces"] for e in parts),
                  seconds=round(seconds, 3), fps=round(frames / max(seconds, 1e-9), 2),
-                 chunks=len(parts), cuts=p.cuts)  # fmt: skip
+                 chunks=len(parts), cuts=p.cuts, prepare_seconds=round(p.prepare_seconds, 3),
+                 chunk_seconds=[e["seconds"] for e in parts],
+                 join_seconds=round(t_join, 3))  # fmt: skip
     return entry

@@ -172,7 +172,10 @@ def run(args) -> dict:
         entry = report["clips"][0]
         if entry["status"] != "done":
             raise RuntimeError(f"split render {entry['status']}: {entry['reason']}")
-        print(f"split on {args.workers} workers: {t_split:.1f} s", flush=True)
+        print(f"split on {args.workers} workers: {t_split:.1f} s (before the chunks "
+              f"{entry['prepare_seconds']:.1f} s, chunks "
+              + ", ".join(f"{x:.1f}" for x in entry["chunk_seconds"])
+              + f" s, join {entry['join_seconds']:.1f} s)", flush=True)  # fmt: skip
         cmp = _compare(clip, one, jobs[0].output, joins)
     print(f"\n{args.frames}-frame clip, {len(cuts)} cuts found in {t_cuts:.1f} s on "
           f"{args.workers} workers (part of the split time); chunks {pieces}")  # fmt: skip
