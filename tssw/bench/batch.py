@@ -11,6 +11,7 @@ pool worker, and the Dask LocalCluster against the pool with the same number of 
 
 from __future__ import annotations
 
+import os
 import tempfile
 import time
 from contextlib import ExitStack, contextmanager
@@ -26,6 +27,42 @@ def add_arguments(parser) -> None:
     parser.add_argument("--repeats", type=int, default=3, help="timed runs per setting (3)")
     parser.add_argument("--workers", default="1,2", help="worker counts (1,2)")
     parser.add_argument("--no-dask", action="store_true", help="the process pool only")
+
+
+def cpu_seconds(pids) -> float:
+    """User + system CPU seconds so far of processes ``pids`` (all their threads)."""
+    tick = os.sysconf("SC_CLK_TCK")
+    total = 0
+    for pid in pids:
+        try:
+            with open(f"/proc/{pid}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+            total += int(fields[11]) + int(fields[12])  # utime, stime
+        except (OSError, IndexError, ValueError):
+            pass
+    return total / tick
+
+
+def worker_pids(executor) -> list[int]:
+    """Process ids of the executor's workers (this machine only) and of this process."""
+    from tssw.batch import warm_up
+
+    if hasattr(executor, "workers"):
+        pids = executor.map(warm_up, [()] * (4 * executor.workers))
+    else:
+        pids = list(executor.scheduler.run(os.getpid).values())
+    return sorted(set(pids)) + [os.getpid()]
+
+
+def load() -> str:
+    """The machine's load averages and CPU pressure (a shared machine)."""
+    text = " ".join(open("/proc/loadavg").read().split()[:3])
+    try:
+        some = open("/proc/pressure/cpu").readline().split()[1]
+        text += f", cpu pressure {some}"
+    except (OSError, IndexError):
+        pass
+    return text
 
 
 @contextmanager
@@ -73,28 +110,34 @@ def run(args) -> dict:
     if not args.no_dask:
         settings += [("dask", n) for n in counts]
     times: dict = {s: [] for s in settings}
+    cpu: dict = {s: [] for s in settings}
     with tempfile.TemporaryDirectory(prefix="tssw-bench-batch-") as tmp, ExitStack() as stack:
         jobs = plan([str(c) for c in clips], tmp, look)
         executors = {s: stack.enter_context(_executor(*s)) for s in settings}
+        pids = {s: worker_pids(ex) for s, ex in executors.items()}
         # settings interleaved, so the load of a shared machine drifts across all of them
         for rep in range(-1, args.repeats):  # run -1: untimed warm-up of every executor
             for s, ex in executors.items():
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), cpu_seconds(pids[s])
                 report = run_batch(jobs, tmp, ex, overwrite=True)
                 if rep >= 0:
                     times[s].append(time.perf_counter() - t0)
+                    cpu[s].append(cpu_seconds(pids[s]) - c0)
                 bad = [c for c in report["clips"] if c["status"] != "done"]
                 if bad:
                     raise RuntimeError(f"{bad[0]['input']}: {bad[0]['status']}: {bad[0]['reason']}")
                 if rep >= 0:
-                    print(f"  run {rep + 1} {s[0]} x{s[1]}: {times[s][-1]:.2f} s", flush=True)
-    rows = [{"executor": k, "workers": n, "seconds": t, "median": float(np.median(t))}
+                    print(f"  run {rep + 1} {s[0]} x{s[1]}: {times[s][-1]:.2f} s, "
+                          f"CPU {cpu[s][-1]:.1f} s; load {load()}", flush=True)  # fmt: skip
+    rows = [{"executor": k, "workers": n, "seconds": t, "median": float(np.median(t)),
+             "cpu_median": float(np.median(cpu[(k, n)]))}
             for (k, n), t in times.items()]  # fmt: skip
     base = next(r["median"] for r in rows if r["executor"] == "pool" and r["workers"] == counts[0])
     print(f"\nbatch of {len(clips)} GRID clips ({frames} frames), expression c = 1.3, "
           f"median of {args.repeats} runs; landmarks tracked once before: {tracking:.1f} s")  # fmt: skip
     print(
-        f"{'executor':>10} {'workers':>7} {'median s':>9} {'fps':>7} {'speed-up':>9} {'vs pool':>8}"
+        f"{'executor':>10} {'workers':>7} {'median s':>9} {'fps':>7} {'speed-up':>9} "
+        f"{'vs pool':>8} {'CPU s':>7}"
     )
     for r in rows:
         pool = next(p["median"] for p in rows if p["executor"] == "pool"
@@ -102,7 +145,13 @@ def run(args) -> dict:
         r["speedup"] = base / r["median"]
         r["vs_pool"] = r["median"] / pool
         print(f"{r['executor']:>10} {r['workers']:>7} {r['median']:9.2f} "
-              f"{frames / r['median']:7.1f} {r['speedup']:8.2f}x {r['vs_pool']:7.2f}x")  # fmt: skip
+              f"{frames / r['median']:7.1f} {r['speedup']:8.2f}x {r['vs_pool']:7.2f}x "
+              f"{r['cpu_median']:7.1f}")  # fmt: skip
     print("targets: 2 workers >= 1.70x one; Dask time within 10% of the pool (vs pool <= 1.10x)")
+    print(
+        f"CPU s: user + system time of the workers and this process per run; load now {load()}"
+        " (the kernel shares the CPU per session: on a busy machine more workers cannot "
+        "get more of it)"
+    )
     return {"clips": [str(c) for c in clips], "frames": frames, "tracking_s": tracking,
             "rows": rows}  # fmt: skip

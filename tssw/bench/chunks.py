@@ -129,6 +129,7 @@ def _compare(source, one, split, joins) -> dict:
 
 def run(args) -> dict:
     from tssw import batch, presets
+    from tssw.bench.batch import cpu_seconds, load, worker_pids
     from tssw.chunks import clip_cuts, plan_chunks
     from tssw.pipeline import cache_dir, clip_landmarks, render
 
@@ -151,18 +152,21 @@ def run(args) -> dict:
                               "params": {"c": 1.3}})  # fmt: skip
     with tempfile.TemporaryDirectory(prefix="tssw-bench-chunks-") as tmp:
         one = Path(tmp) / "one.mp4"
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), cpu_seconds([os.getpid()])
         render(clip, one, "expression", {"c": 1.3})
         t_one = time.perf_counter() - t0
+        cpu_one = cpu_seconds([os.getpid()]) - c0
         print(f"one piece: {t_one:.1f} s", flush=True)
         jobs = batch.plan([str(clip)], Path(tmp) / "split", look)
         with batch.LocalPool(args.workers) as pool:
             pool.start()
+            pids = worker_pids(pool)
             cut_cache.unlink(missing_ok=True)  # the timed split searches the cuts itself
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), cpu_seconds(pids)
             report = batch.run_batch(jobs, Path(tmp) / "split", pool, split=args.workers,
                                      min_chunk=args.min_chunk)  # fmt: skip
             t_split = time.perf_counter() - t0
+            cpu_split = cpu_seconds(pids) - c0
             cut_cache.unlink(missing_ok=True)
             t0 = time.perf_counter()
             cuts = clip_cuts(clip, args.workers, None, pool.map)
@@ -180,7 +184,8 @@ def run(args) -> dict:
     print(f"\n{args.frames}-frame clip, {len(cuts)} cuts found in {t_cuts:.1f} s on "
           f"{args.workers} workers (part of the split time); chunks {pieces}")  # fmt: skip
     print(f"one piece {t_one:.1f} s, split {t_split:.1f} s on {args.workers} workers: "
-          f"speed-up {t_one / t_split:.2f}x (target >= 1.60x)")  # fmt: skip
+          f"speed-up {t_one / t_split:.2f}x (target >= 1.60x); CPU {cpu_one:.1f} s vs "
+          f"{cpu_split:.1f} s; load {load()}")  # fmt: skip
     print(f"frames {cmp['frames_one']} vs {cmp['frames_split']}; timestamps equal: "
           f"{cmp['timestamps_equal']}; audio packets equal: {cmp['audio_equal']}")  # fmt: skip
     print("added neighbour change (grey levels) at the joins: "
@@ -189,4 +194,5 @@ def run(args) -> dict:
           f"max {cmp['added_elsewhere_max']:.3f} (target: joins <= max elsewhere)")  # fmt: skip
     return {"frames": args.frames, "cuts": cuts, "chunks": pieces, "seconds_one": t_one,
             "seconds_split": t_split, "seconds_cuts": t_cuts, "speedup": t_one / t_split,
+            "cpu_one": cpu_one, "cpu_split": cpu_split, "split_entry": entry,
             **cmp}  # fmt: skip
