@@ -107,6 +107,8 @@ class QueueActions:
             path, _ = QFileDialog.getSaveFileName(self, "Save preset", "", "Preset (*.json)")
         if not path:
             return False
+        if not path.lower().endswith(".json"):
+            path += ".json"
         name = os.path.splitext(os.path.basename(path))[0]
         try:
             presets.save(current_preset(self.project, name), path)

@@ -246,7 +246,7 @@ def test_sigterm_stops_the_batch_cleanly(clips, tmp_path):
         time.sleep(0.05)
     proc.send_signal(signal.SIGTERM)
     stdout, stderr = proc.communicate(timeout=60)
-    assert proc.returncode == 130, stderr
+    assert proc.returncode == 143, stderr  # SIGTERM, as for every tssw command
     assert sorted(os.listdir(out)) == ["batch-report.json"]  # nothing half-written
     report = json.loads((out / "batch-report.json").read_text())
     assert report["clips"][0]["status"] == "cancelled"

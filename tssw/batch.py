@@ -25,7 +25,6 @@ import inspect
 import json
 import os
 import socket
-import tempfile
 import threading
 import time
 import uuid
@@ -251,16 +250,13 @@ def _one_line(exc: BaseException) -> str:
 
 def _track_landmarks(path: str, track: int, progress, cancel) -> str:
     """A landmarks file of face track ``track`` of ``path`` (cached beside the default)."""
-    from tssw.landmarks import io
+    from tssw.landmarks import cache, io
     from tssw.landmarks.pipeline import track_video
-    from tssw.landmarks.sequence import VideoIdentity
-    from tssw.pipeline import cache_dir
     from tssw.video import open_video
 
     with open_video(path) as reader:
-        identity = VideoIdentity.from_info(reader.info, path)
-    key = (identity.content_hash or "nohash").split(":")[-1][:24]
-    cached = cache_dir() / f"{key}-{identity.frame_count}-track{track}.json"
+        n = reader.info.frame_count
+    cached = cache.entry_path(cache.source_key(path), n).with_suffix(f".track{track}.json")
     if not cached.is_file():
         seq = track_video(path, track=track, progress=progress, cancel=cancel)
         cached.parent.mkdir(parents=True, exist_ok=True)
@@ -392,12 +388,7 @@ def run_batch(
 
 
 def write_report(report: dict, path: str) -> None:
-    """Write the report JSON atomically (temporary file renamed into place)."""
-    folder = os.path.dirname(path)
-    os.makedirs(folder, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".batch-report-", suffix=".tmp", dir=folder)
-    with os.fdopen(fd, "w", encoding="utf-8") as f:
-        json.dump(report, f, indent=1)
-        f.write("\n")
-    presets._umask_mode(tmp)
-    os.replace(tmp, path)
+    """Write the report JSON atomically (:func:`tssw.outputs.write_text`)."""
+    from tssw import outputs
+
+    outputs.write_text(path, json.dumps(report, indent=1) + "\n", "json", overwrite=True)

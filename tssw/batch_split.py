@@ -32,17 +32,15 @@ class _Parent:
 
 def _landmarks(job, info, cancel):
     from tssw.batch import _track_landmarks
-    from tssw.landmarks.sequence import VideoIdentity
-    from tssw.pipeline import cache_dir, clip_landmarks
+    from tssw.landmarks import cache
+    from tssw.pipeline import clip_landmarks
 
     if job.landmarks is not None:
         return job.landmarks
     if job.track is not None:
         return _track_landmarks(job.input, job.track, None, cancel)
-    # Already cached (the key of tssw.pipeline.clip_landmarks): no need to read it here.
-    identity = VideoIdentity.from_info(info, job.input)
-    key = (identity.content_hash or "nohash").split(":")[-1][:24]
-    if not (cache_dir() / f"{key}-{identity.frame_count}.json").is_file():
+    # Already cached (tssw.landmarks.cache): no need to read it here.
+    if not cache.entry_path(cache.source_key(job.input), info.frame_count).is_file():
         clip_landmarks(job.input, cancel=cancel)  # tracked once: every chunk finds it
     return None
 

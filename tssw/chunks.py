@@ -70,12 +70,9 @@ def find_cuts(path, a: int, b: int, cancel=None) -> list[int]:
 
 
 def _cache_path(path, info):
-    from tssw.landmarks.sequence import VideoIdentity
-    from tssw.pipeline import cache_dir
+    from tssw.landmarks import cache
 
-    identity = VideoIdentity.from_info(info, str(path))
-    key = (identity.content_hash or "nohash").split(":")[-1][:24]
-    return cache_dir() / f"{key}-{identity.frame_count}-cuts.json"
+    return cache.entry_path(cache.source_key(path), info.frame_count).with_suffix(".cuts.json")
 
 
 def clip_cuts(path, segments=None, cancel=None, run=None) -> list[int]:
@@ -144,12 +141,11 @@ def join(chunks, output, *, source, fps, t0: float, t1: float, has_audio: bool) 
     copied, not re-encoded. The file is written under a temporary name and renamed; it
     raises VideoError (nothing left) if the chunks' encoders disagree.
     """
+    from tssw import outputs
     from tssw.video.audio import AudioCarrier
 
     output = os.path.abspath(str(output))
-    tmp = os.path.join(
-        os.path.dirname(output), f".{os.path.basename(output)}.{uuid.uuid4().hex[:8]}.part"
-    )
+    tmp = outputs.temp_path(output)
     fps = Fraction(fps)
     inputs = [av.open(str(p)) for p in chunks]
     out = None
@@ -185,15 +181,14 @@ def join(chunks, output, *, source, fps, t0: float, t1: float, has_audio: bool) 
             audio.finish()
         out.close()
         out = None
-        os.replace(tmp, output)
+        outputs.commit(tmp, output)
     except BaseException:
         if out is not None:
             try:
                 out.close()
             except (av.error.FFmpegError, OSError, ValueError):
                 pass
-        if os.path.exists(tmp):
-            os.remove(tmp)
+        outputs.discard(tmp)
         raise
     finally:
         for c in inputs:

@@ -21,7 +21,6 @@ import dataclasses
 import json
 import math
 import os
-import tempfile
 from pathlib import Path
 from typing import Any, Literal
 
@@ -201,27 +200,14 @@ def to_dict(preset: Preset, base_dir=None) -> dict:
     return data
 
 
-def save(preset: Preset, path) -> None:
-    """Write ``preset`` to ``path`` (temporary file renamed into place)."""
+def save(preset: Preset, path, *, overwrite: bool = True) -> None:
+    """Write ``preset`` to ``path`` (a .json; temporary file renamed into place,
+    :mod:`tssw.outputs`)."""
+    from tssw import outputs
+
     path = os.path.abspath(str(path))
-    folder = os.path.dirname(path)
-    text = json.dumps(to_dict(preset, folder), indent=1) + "\n"
+    text = json.dumps(to_dict(preset, os.path.dirname(path)), indent=1) + "\n"
     try:
-        fd, tmp = tempfile.mkstemp(prefix=".tssw-preset-", suffix=".tmp", dir=folder)
-    except OSError as exc:
-        raise PresetError(f"{folder}: cannot write the preset ({exc.strerror or exc})") from None
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        _umask_mode(tmp)
-        os.replace(tmp, path)
-    except OSError as exc:
-        os.unlink(tmp)
-        raise PresetError(f"{path}: cannot write the preset ({exc.strerror or exc})") from None
-
-
-def _umask_mode(path: str) -> None:
-    """Give a mkstemp file (0600) the mode a plain ``open`` would have."""
-    mask = os.umask(0)
-    os.umask(mask)
-    os.chmod(path, 0o666 & ~mask)
+        outputs.write_text(path, text, "json", overwrite=overwrite)
+    except TsswError as exc:
+        raise PresetError(str(exc)) from None

@@ -110,10 +110,12 @@ def run(args) -> int:
     executor = batch.executor_for(args.workers, args.scheduler)
     print(f"{len(jobs)} clip(s) on {executor.name}", file=sys.stderr)
     cancel = threading.Event()
+    signals: list[int] = []
 
     def stop(signum, frame):
         if cancel.is_set():  # a second Ctrl-C aborts at once
             raise KeyboardInterrupt
+        signals.append(signum)
         cancel.set()
         print("\nstopping: the running clips are cancelled, nothing half-written is kept "
               "(Ctrl-C again to abort)", file=sys.stderr)  # fmt: skip
@@ -134,6 +136,8 @@ def run(args) -> int:
     print(f"{s['done']} done, {s['skipped']} skipped, {s['failed']} failed, "
           f"{s['cancelled']} cancelled in {report['seconds']:.1f}s; report: "
           f"{os.path.join(os.path.abspath(args.outdir), batch.REPORT_NAME)}")  # fmt: skip
+    if signals and signals[0] == signal.SIGTERM:
+        return 143  # as every tssw command stopped by SIGTERM
     if cancel.is_set() or s["cancelled"]:
         return 130
     return 1 if s["failed"] else 0
