@@ -61,7 +61,7 @@ def test_preset_round_trip_keeps_files_beside_it_relative(tmp_path):
         ({"mode": "expression", "params": {"c": 4}}, "c must be in (0.0, 3.0]"),
         ({"mode": "expression", "params": {"cc": 1}}, "expression has no parameter cc"),
         ({"mode": "expresion"}, "mode: Input should be"),
-        ({"mode": "expression", "beta": -1}, "beta must be a finite number > 0"),
+        ({"mode": "expression", "beta": -1}, "beta must be in (0, 1000], got -1"),
         ({"mode": "expression", "method": "warp9"}, "method must be one of"),
         ({"mode": "makeup", "params": {"template": "gone.png"}}, "template photo not found"),
         ({"mode": "expression", "version": 2}, "newer than this TSSW reads"),

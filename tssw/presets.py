@@ -52,9 +52,13 @@ def _params_class(mode: str):
     return cls
 
 
-def _positive(name: str, v: float | None) -> float | None:
-    if v is not None and not (math.isfinite(v) and v > 0):
-        raise ValueError(f"{name} must be a finite number > 0, got {v}")
+def _bounded(name: str, v: float | None) -> float | None:
+    """The warper's own bounds on alpha and beta (and its message)."""
+    from tssw.warp import MAX_ALPHA, MAX_BETA
+
+    hi = MAX_ALPHA if name == "alpha" else MAX_BETA
+    if v is not None and not (math.isfinite(v) and 0 < v <= hi):
+        raise ValueError(f"{name} must be in (0, {hi:g}], got {v:g}")
     return v
 
 
@@ -84,7 +88,7 @@ class Preset(pydantic.BaseModel):
     def _number(cls, v, info):
         if isinstance(v, int) and not isinstance(v, bool):
             v = float(v)  # JSON writes 5.0 as 5
-        return _positive(info.field_name, v) if isinstance(v, float) else v
+        return _bounded(info.field_name, v) if isinstance(v, float) else v
 
     @pydantic.model_validator(mode="after")
     def _mode_params(self):
@@ -118,7 +122,9 @@ def _message(exc: pydantic.ValidationError) -> str:
     where = ".".join(str(p) for p in err.get("loc", ()) if p != "__root__")
     msg = str(err.get("msg", "invalid")).removeprefix("Value error, ")
     more = f" (and {len(exc.errors()) - 1} more)" if len(exc.errors()) > 1 else ""
-    return f"{where}: {msg}{more}" if where else msg + more
+    if not where or msg.startswith(where.split(".")[-1] + " "):
+        return msg + more  # the message names the field already
+    return f"{where}: {msg}{more}"
 
 
 def from_dict(data, base_dir=None, *, source: str | None = "preset") -> Preset:

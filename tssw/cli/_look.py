@@ -8,7 +8,6 @@ renders with the engine's default method.
 
 from __future__ import annotations
 
-from tssw import presets
 from tssw.modes import MODE_NAMES
 from tssw.pipeline import METHODS
 
@@ -48,8 +47,11 @@ def add_look_arguments(p) -> None:
     )  # fmt: skip
 
 
-def look_from_args(args) -> presets.Preset:
-    """The validated look of the parsed options (PresetError or ValueError, one line)."""
+def look_from_args(args):
+    """The validated look of the parsed options, a :class:`tssw.presets.Preset`
+    (PresetError or ValueError, one line)."""
+    from tssw import presets  # pydantic: loaded when a command needs it, not for `tssw info`
+
     base = presets.load(args.preset) if getattr(args, "preset", None) else None
     mode = args.mode or (base.mode if base else None)
     if mode is None:

@@ -1,6 +1,8 @@
 """``tssw batch INPUTS... -o OUTDIR``: render many clips with one look, locally or on Dask.
 
 (``tssw render --preset FILE`` takes the same look options; see :mod:`tssw.cli._look`.)
+The module is named after ``render`` so that the command modules load in the order they
+did before it existed (``bench`` first; the Ctrl-C-at-start test relies on that).
 """
 
 from __future__ import annotations
