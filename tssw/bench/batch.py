@@ -45,10 +45,9 @@ def cpu_seconds(pids) -> float:
 
 def worker_pids(executor) -> list[int]:
     """Process ids of the executor's workers (this machine only) and of this process."""
-    from tssw.batch import warm_up
-
     if hasattr(executor, "workers"):
-        pids = executor.map(warm_up, [()] * (4 * executor.workers))
+        executor.start()
+        pids = list(executor._pool._processes)  # every worker process of the pool
     else:
         pids = list(executor.scheduler.run(os.getpid).values())
     return sorted(set(pids)) + [os.getpid()]
@@ -75,8 +74,12 @@ def _executor(kind: str, n: int):
             pool.start()
             yield pool
         return
+    import dask
     from distributed import Client, LocalCluster
 
+    # The workers' statistical profiler samples every thread each 10 ms: 10-15% more CPU
+    # per clip here (4 GRID clips, 2 workers), so a render farm is better without it.
+    dask.config.set({"distributed.worker.profile.enabled": False})
     with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                       dashboard_address=None) as cluster, Client(cluster) as client:  # fmt: skip
         client.wait_for_workers(n)
