@@ -37,7 +37,9 @@ def register(subparsers) -> None:
     p.add_argument("--name", default="{stem}_{mode}.mp4",
                    help="output name template: {stem} {mode} {name} {index} {parent} "
                    "({stem}_{mode}.mp4)")  # fmt: skip
-    p.add_argument("--overwrite", action="store_true", help="render clips whose output exists")
+    p.add_argument(
+        "-y", "--overwrite", action="store_true", help="render clips whose output exists"
+    )
     p.add_argument(
         "--split",
         action="store_true",
