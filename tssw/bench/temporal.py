@@ -29,6 +29,7 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
 from tssw.landmarks.layout import STABLE, mean_shape68
+from tssw.landmarks.similarity import fit_similarity
 from tssw.modes.base import GeometricMode
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -62,7 +63,7 @@ class MouthChinEdit(GeometricMode):
         ref = mean_shape68()
         src = ref[list(STABLE)]
         q = Q[list(STABLE)]
-        m, _ = cv2.estimateAffinePartial2D(src, q)
+        m = fit_similarity(src, q)  # least squares: deterministic, like the modes
         delta = np.zeros((len(Q), 2))
         delta[5:12, 1] = 0.06  # chin down (units of the outer-eye-corner distance)
         delta[48:60, 0] = 0.05 * np.sign(ref[48:60, 0])  # mouth wider
