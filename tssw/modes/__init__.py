@@ -1,14 +1,14 @@
 """Editing modes: each turns landmarks into targets and composites the warped image.
 
-``make_mode(name, **params)`` builds one by name (``expression``, ``beauty``, ``makeup``,
-``replacement``); the protocol is in :mod:`tssw.modes.base`.
+``make_mode(name, **params)`` builds one by name (``expression``, ``beauty``, ``shape``,
+``makeup``, ``replacement``); the protocol is in :mod:`tssw.modes.base`.
 """
 
 from __future__ import annotations
 
 from tssw.modes.base import Clip, Mode, find_neutral, warp_rows
 
-MODE_NAMES = ("expression", "beauty", "makeup", "replacement")
+MODE_NAMES = ("expression", "beauty", "shape", "makeup", "replacement")
 
 
 def make_mode(name: str, **params) -> Mode:
@@ -21,6 +21,10 @@ def make_mode(name: str, **params) -> Mode:
         from tssw.modes.beauty import BeautyMode, BeautyParams
 
         return BeautyMode(BeautyParams(**params))
+    if name == "shape":
+        from tssw.modes.shape import ShapeMode, ShapeParams
+
+        return ShapeMode(ShapeParams(**params))
     if name == "makeup":
         from tssw.modes.makeup import MakeupMode, MakeupParams
 

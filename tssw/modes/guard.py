@@ -1,0 +1,264 @@
+"""Guard rails against folding warps: limit targets whose field would tear the face.
+
+The warper maps every output pixel ``p`` back to ``p + f(p)`` in the warped image, with
+``f(P) ~ S - P`` at the targets ``P`` (``S``: the warped image's points; for the geometric
+modes the frame's own landmarks ``Q``) and ``f = 0`` on the ring around the face
+(:func:`tssw.region.face_region`). The map folds where its Jacobian determinant
+``det(I + grad f)`` is <= 0 (neighbouring landmarks crossing), and smears where it is near 0.
+
+:class:`FoldGuard` scales the displacement back, ``P_s = S + s (P - S)`` with the largest
+``s`` in ``[0, 1]`` that passes two checks:
+
+1. *Triangles*: on the Delaunay triangulation of ``S`` and the ring, the area of every
+   well-shaped triangle under ``P_s`` stays within ``[TRI_MIN, 1 / TRI_MIN]`` of its area
+   under ``S`` (neighbouring landmarks never cross; solved exactly, the area is quadratic
+   in ``s``).
+2. *Field*: the frame's MBA field (the surface the warper starts a shot from, at the
+   warper's default lattice level) sampled every few pixels has a minimum Jacobian
+   determinant above ``DENSE_MIN`` (a margin over the 0.2 the modes promise, because the
+   temporal TSSW field is close to but not exactly MBA's).
+
+``report()`` says how many frames were limited, by how much, and the smallest determinant
+seen, for the render stats. Arrays are ``(K, 2)`` float64 ``(x, y)`` pixels of the mode's
+``(68 + F)`` rows; only the rows the warper gets (:func:`tssw.modes.base.warp_rows`) are
+checked, the others scale with them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import Delaunay
+
+from tssw.lattice import bspline_basis
+from tssw.region import face_region
+
+#: The determinant every mode promises for its field (the README's target).
+MIN_DET = 0.2
+#: Triangle area ratio bounds (check 1) and the MBA field's bound (check 2).
+TRI_MIN = 0.1
+DENSE_MIN = 0.3
+#: Triangles of quality (4 sqrt(3) area / sum of squared edges, 1 for equilateral) below
+#: this are left out of the triangle check.
+SLIVER = 0.15
+#: Lattice level of the field check (the warper's default).
+LEVEL = 6
+
+
+def _tri_areas(pts: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    a, b, c = pts[tri[:, 0]], pts[tri[:, 1]], pts[tri[:, 2]]
+    e1, e2 = b - a, c - a
+    return e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+
+
+def triangle_limit(S: np.ndarray, P: np.ndarray, ring: np.ndarray, lo: float = TRI_MIN) -> float:
+    """Largest ``s`` in [0, 1] keeping every triangle's area ratio in ``[lo, 1/lo]``.
+
+    Parameters
+    ----------
+    S, P : (K, 2) finite source points and targets.
+    ring : (R, 2) fixed points (zero displacement) around the face.
+    """
+    src = np.vstack([S, ring])
+    d = np.vstack([P - S, np.zeros_like(ring)])
+    if not np.abs(d).max() > 0:
+        return 1.0
+    tri = Delaunay(src).simplices
+    a0 = _tri_areas(src, tri)
+    # Slivers (e.g. a closed mouth's inner lips) flip under any motion without the smooth
+    # field folding: only well-shaped triangles are checked.
+    edges2 = sum(((src[tri[:, i]] - src[tri[:, (i + 1) % 3]]) ** 2).sum(1) for i in range(3))
+    keep = 2 * np.sqrt(3) * np.abs(a0) > SLIVER * edges2
+    tri, a0 = tri[keep], a0[keep]
+    p0, p1, p2 = (src[tri[:, i]] for i in range(3))
+    f0, f1, f2 = (d[tri[:, i]] for i in range(3))
+    e1, e2, g1, g2 = p1 - p0, p2 - p0, f1 - f0, f2 - f0
+
+    def cross(u, v):
+        return u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
+
+    # area(s) / area(0) = 1 + b s + c s^2
+    b = (cross(e1, g2) + cross(g1, e2)) / a0
+    c = cross(g1, g2) / a0
+    best = 1.0
+    for k in (lo, 1.0 / lo):
+        # c s^2 + b s + (1 - k) = 0: the first root in (0, 1]
+        cc, bb, kk = c, b, 1.0 - k
+        lin = np.abs(cc) < 1e-12
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r_lin = np.where(lin & (np.abs(bb) > 1e-12), -kk / bb, np.inf)
+            disc = bb**2 - 4 * cc * kk
+            sq = np.sqrt(np.where(disc >= 0, disc, np.nan))
+            r1 = (-bb - sq) / (2 * cc)
+            r2 = (-bb + sq) / (2 * cc)
+        roots = np.stack([r_lin, np.where(lin, np.inf, r1), np.where(lin, np.inf, r2)])
+        roots = np.where(np.isfinite(roots) & (roots > 0), roots, np.inf)
+        best = min(best, float(roots.min()))
+    return best
+
+
+def _cells(coord: np.ndarray, spacing: float, nodes: int):
+    g = np.asarray(coord, dtype=np.float64) / spacing
+    i = np.clip(np.floor(g).astype(np.int64), 0, nodes - 4)
+    return i, bspline_basis(g - i)
+
+
+def _dense_basis(coord: np.ndarray, spacing: float, nodes: int) -> np.ndarray:
+    i, b = _cells(coord, spacing, nodes)
+    out = np.zeros((len(coord), nodes))
+    np.put_along_axis(out, i[:, None] + np.arange(4), b, axis=1)
+    return out
+
+
+def mba_levels(size, points: np.ndarray, values: np.ndarray, start: int, level: int = LEVEL):
+    """Multilevel B-spline approximation as a list of (spacing, lattice (2, m, n)) levels.
+
+    The same fit as :func:`tssw.mba.mba` (each level's BA on the previous levels'
+    residuals; the sum of the levels' surfaces equals ``mba``'s refined lattice), written
+    with ``np.bincount`` instead of sparse matrices: the guard runs it on every edited
+    frame, where the sparse version cost ~7 ms at 720p.
+    """
+    H, W = size
+    res = np.asarray(values, dtype=np.float64).copy()
+    levels = []
+    for lv in range(start, level + 1):
+        s = min(H, W) / 2**lv
+        m, n = int(np.ceil((H - 1) / s)) + 3, int(np.ceil((W - 1) / s)) + 3
+        i, by = _cells(points[:, 1], s, m)
+        j, bx = _cells(points[:, 0], s, n)
+        w = (by[:, :, None] * bx[:, None, :]).reshape(len(points), 16)
+        idx = (i[:, None] + np.arange(4))[:, :, None] * n + (j[:, None] + np.arange(4))[:, None, :]
+        idx = idx.reshape(len(points), 16)
+        w2 = w * w
+        sw2 = w2.sum(axis=1)
+        den = np.bincount(idx.ravel(), w2.ravel(), minlength=m * n)
+        lat = np.zeros((2, m * n))
+        safe = np.where(den > 0, den, 1.0)
+        for k in range(2):
+            num = np.bincount(idx.ravel(), (w2 * w * (res[:, k] / sw2)[:, None]).ravel(),
+                              minlength=m * n)  # fmt: skip
+            lat[k] = np.where(den > 0, num / safe, 0.0)
+            res[:, k] -= (w * lat[k][idx]).sum(axis=1)
+        levels.append((s, lat.reshape(2, m, n)))
+    return levels
+
+
+def field_min_det(S: np.ndarray, P: np.ndarray, size, *, level: int = LEVEL, step: float = 3.0):
+    """Minimum Jacobian determinant of the MBA field taking ``P`` to ``S`` (ring pinned).
+
+    Parameters
+    ----------
+    S, P : (K, 2) finite source points and targets.
+    size : (height, width) of the frame.
+    level : finest lattice level (the warper's).
+    step : sampling distance in pixels of the finite differences, over the warper's ROI.
+    """
+    H, W = size
+    region = face_region(np.vstack([S, P]), H, W, level)
+    pts = np.vstack([P, region.ring])
+    vals = np.vstack([S - P, np.zeros_like(region.ring)])
+    e = 1.0  # tssw.solver.OUTSIDE_MARGIN_PX
+    inside = (pts[:, 0] >= -e) & (pts[:, 0] <= W - 1 + e) & (pts[:, 1] >= -e)
+    inside &= pts[:, 1] <= H - 1 + e
+    if not inside[: len(P)].any():
+        return 1.0
+    x0, y0, x1, y1 = region.roi
+    xs = np.arange(x0, x1 - 1, step, dtype=float)
+    ys = np.arange(y0, y1 - 1, step, dtype=float)
+    if len(xs) < 2 or len(ys) < 2:
+        return 1.0
+    fx = np.zeros((len(ys), len(xs)))
+    fy = np.zeros_like(fx)
+    for s, lat in mba_levels(size, pts[inside], vals[inside], region.start_level, level):
+        by = _dense_basis(ys, s, lat.shape[1])
+        bx = _dense_basis(xs, s, lat.shape[2])
+        fx += by @ lat[0] @ bx.T
+        fy += by @ lat[1] @ bx.T
+    dfx_dy, dfx_dx = np.gradient(fx, step)
+    dfy_dy, dfy_dx = np.gradient(fy, step)
+    det = (1 + dfx_dx) * (1 + dfy_dy) - dfx_dy * dfy_dx
+    return float(det.min())
+
+
+def jacobian_det(field: np.ndarray) -> np.ndarray:
+    """Jacobian determinant (H, W) of ``p -> p + field(p)`` for a (2, H, W) field."""
+    fx, fy = np.asarray(field[0], np.float64), np.asarray(field[1], np.float64)
+    dfx_dy, dfx_dx = np.gradient(fx)
+    dfy_dy, dfy_dx = np.gradient(fy)
+    return (1 + dfx_dx) * (1 + dfy_dy) - dfx_dy * dfy_dx
+
+
+class FoldGuard:
+    """Per-frame limiter of a mode's targets, with a report of what it did.
+
+    Call ``reset(clip)`` in the mode's ``prepare`` and ``limit(t, S, P)`` in its
+    ``targets``; frames are cached, so the editor's repeated calls cost nothing.
+    """
+
+    def __init__(self, tri_min: float = TRI_MIN, dense_min: float = DENSE_MIN):
+        self.tri_min, self.dense_min = tri_min, dense_min
+        self.size = None
+        self.scales: dict[int, tuple[float, float]] = {}
+
+    def reset(self, clip) -> None:
+        self.size = clip.size
+        self.scales = {}
+
+    def scale(self, S: np.ndarray, P: np.ndarray) -> tuple[float, float]:
+        """(s, estimated minimum determinant) for finite (K, 2) ``S`` and ``P``."""
+        if not np.abs(P - S).max() > 1e-3:
+            return 1.0, 1.0
+        H, W = self.size
+        ring = face_region(np.vstack([S, P]), H, W, LEVEL).ring
+        s = triangle_limit(S, P, ring, self.tri_min)
+        det = field_min_det(S, S + s * (P - S), self.size)
+        # det(s) = 1 + s tr(grad f) + s^2 det(grad f) is close to linear in s: secant steps
+        # from (0, 1) aim a little above the bound, then halve if that still fails.
+        aim = self.dense_min + 0.03
+        for _ in range(6):
+            if det >= self.dense_min or s <= 1e-3:
+                break
+            s = s * min(max((1.0 - aim) / max(1.0 - det, 1e-6), 0.1), 0.9)
+            det = field_min_det(S, S + s * (P - S), self.size)
+        if det < self.dense_min:
+            s, det = 0.0, 1.0
+        return s, det
+
+    def limit(self, t: int, S: np.ndarray, P: np.ndarray) -> np.ndarray:
+        """Targets ``S + s (P - S)`` (all rows) with the frame's guard scale ``s``."""
+        from tssw.modes.base import warp_rows
+
+        P = np.asarray(P, dtype=np.float64)
+        S = np.asarray(S, dtype=np.float64)
+        if self.size is None:
+            raise RuntimeError("FoldGuard.reset(clip) was not called")
+        rows = warp_rows(len(P))
+        ok = np.isfinite(S[rows]).all(1) & np.isfinite(P[rows]).all(1)
+        if ok.sum() < 3:
+            return P
+        if t not in self.scales:
+            self.scales[t] = self.scale(S[rows][ok], P[rows][ok])
+        s = self.scales[t][0]
+        if s >= 1.0:
+            return P
+        return np.where(np.isfinite(S), S + s * (P - S), P)
+
+    def report(self) -> dict:
+        """What the guard did over the frames seen so far (JSON-friendly)."""
+        if not self.scales:
+            return {"guard_frames": 0, "guard_limited": 0, "guard_note": "no frame edited"}
+        s = np.array([v[0] for v in self.scales.values()])
+        det = np.array([v[1] for v in self.scales.values()])
+        limited = int((s < 1.0).sum())
+        note = (
+            "no frame needed limiting"
+            if limited == 0
+            else f"{limited} of {len(s)} frames limited to keep the warp from folding "
+            f"(edit scaled to {s.min():.0%} at least, {np.median(s[s < 1]):.0%} median)"
+        )
+        return {
+            "guard_frames": len(s),
+            "guard_limited": limited,
+            "guard_min_scale": float(s.min()),
+            "guard_min_det_estimate": float(det.min()),
+            "guard_note": note,
+        }
