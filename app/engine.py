@@ -49,6 +49,8 @@ def mode_kwargs(name: str, params: dict) -> dict:
         return {"c": float(params["c"])}
     if name == "beauty":
         return {"strength": float(params["strength"]), "sex": params["subset"]}
+    if name == "shape":
+        return {k: float(v) for k, v in params.items()}
     if name == "makeup":
         template = None if params.get("skin_only") else (params.get("template") or None)
         if template is None and not params.get("skin_only"):

@@ -17,6 +17,7 @@ import numpy as np
 from PySide6.QtCore import QObject, Signal
 
 from tssw.modes import MODE_NAMES
+from tssw.modes.shape import CONTROL_NAMES as SHAPE_CONTROLS
 from tssw.warp import DEFAULT_ALPHA, DEFAULT_BETA, METHODS
 
 N_POINTS = 68
@@ -27,6 +28,7 @@ MODES = MODE_NAMES  # the engine's list, in the picker's order
 MODE_DEFAULTS: dict[str, dict] = {
     "expression": {"c": 1.3},
     "beauty": {"strength": 0.7, "subset": "F"},
+    "shape": {name: 0.0 for name in SHAPE_CONTROLS},
     "makeup": {"template": "", "detail": 0.8, "colour": 0.6, "smooth": 0.7, "skin_only": False},
     "replacement": {"source": "", "offset": 0, "auto_offset": True},
 }

@@ -86,3 +86,31 @@ def test_every_mode_previews(qtbot, window, tmp_path):  # noqa: F811
     for mode, image in results.items():
         assert changed_pixels(image, original) > 30, f"{mode} changed nothing"
     assert changed_pixels(results["expression"], results["beauty"]) > 30
+
+
+def test_shape_panel_sliders_edit_the_preview_and_reset(qtbot, window):  # noqa: F811
+    from tssw.modes.shape import CONTROL_NAMES
+
+    win = window
+    open_sample(qtbot, win)
+    win.project.set_frame(30)
+    from app.project import MODES
+
+    win.mode_panel.buttons.button(MODES.index("shape")).click()
+    assert win.project.mode == "shape"
+    sliders = win.mode_panel.controls["shape"]
+    assert set(sliders) == set(CONTROL_NAMES)  # one slider per named control
+    neutral = wait_preview(qtbot, win, timeout=30_000).edited
+    assert changed_pixels(neutral, win.session.original) == 0, "all controls at 0"
+    sliders["eyes"].setValue(0.8)
+    sliders["jaw"].setValue(-0.6)
+    assert win.project.mode_params["shape"]["eyes"] == 0.8
+    edited = wait_preview(qtbot, win, timeout=30_000).edited
+    assert changed_pixels(edited, win.session.original) > 100
+    # The reset next to a slider puts only that control back to 0.
+    from PySide6.QtWidgets import QPushButton
+
+    win.mode_panel.findChild(QPushButton, "shape_eyes_reset").click()
+    assert win.project.mode_params["shape"]["eyes"] == 0.0
+    assert sliders["eyes"].value() == 0.0
+    assert win.project.mode_params["shape"]["jaw"] == -0.6

@@ -162,3 +162,34 @@ def test_extreme_slider_values_never_fold(seed):
         mode, P_list = _targets(clip, **values)
         assert _min_det_over_clip(clip, P_list) > guard.MIN_DET, values
         assert mode.report()["guard_frames"] == clip.n_frames
+
+
+def test_cli_options_reach_the_mode():
+    from tssw.cli import build_parser
+    from tssw.cli.render import mode_params
+
+    args = build_parser().parse_args(
+        ["render", "in.mp4", "-o", "out.mp4", "--mode", "shape", "--eyes", "0.2", "--jaw",
+         "-0.3", "--lips", "0.5"]
+    )  # fmt: skip
+    assert mode_params(args) == {"eyes": 0.2, "jaw": -0.3, "lips": 0.5}
+    args = build_parser().parse_args(
+        ["render", "in.mp4", "-o", "o.mp4", "--mode", "beauty", "--nose-width", "-0.4"]
+    )
+    params = mode_params(args)
+    assert params["shape"] == {"nose_width": -0.4}
+    make_mode("beauty", **params)  # accepted by the engine
+    with pytest.raises(ValueError, match="nose_width must be in"):
+        make_mode("beauty", **{**params, "shape": {"nose_width": -2.0}})
+
+
+def test_beauty_takes_the_sliders_on_top_of_its_target():
+    clip = _clip([_face(), _face(angle=5.0)])
+    plain = make_mode("beauty", strength=1.0)
+    plain.prepare(clip)
+    both = make_mode("beauty", strength=1.0, shape={"chin": 0.8})
+    both.prepare(clip)
+    Q = clip.control_points(1)
+    d = both.targets(1, Q) - plain.targets(1, Q)
+    assert d[8, 1] > 1.0  # the chin lower than beauty alone puts it
+    assert np.abs(d[36:48]).max() < 1e-9  # the eyes where beauty put them

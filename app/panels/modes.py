@@ -22,10 +22,13 @@ from PySide6.QtWidgets import (
 
 from app.panels._binding import bind, labeled_slider
 from app.project import MODES, Project
+from tssw.modes.shape import CONTROLS as SHAPE_CONTROLS
+from tssw.modes.shape import RANGE as SHAPE_RANGE
 
 LABELS = {
     "expression": "Expression",
     "beauty": "Beauty",
+    "shape": "Shape",
     "makeup": "Makeup",
     "replacement": "Replacement",
 }
@@ -100,6 +103,35 @@ class ModePanel(QWidget):
         )
         form.addRow("training subset", subset)
         self.controls.setdefault("beauty", {})["subset"] = subset
+        return page
+
+    def _page_shape(self) -> QWidget:
+        page = QWidget()
+        form = QFormLayout(page)
+        for name, label, plus in SHAPE_CONTROLS:
+            row = QWidget()
+            box = QHBoxLayout(row)
+            box.setContentsMargins(0, 0, 0, 0)
+            slider = labeled_slider(*SHAPE_RANGE)
+            slider.setObjectName(f"shape_{name}")
+            slider.setToolTip(f"+1: {plus}")
+            bind(
+                slider,
+                lambda n=name: float(self._param("shape", n)),
+                lambda v, n=name: self.project.set_mode_param(n, v, "shape"),
+                self.project.params_changed,
+            )
+            reset = QPushButton("reset")
+            reset.setObjectName(f"shape_{name}_reset")
+            reset.clicked.connect(
+                lambda _=False, n=name: self.project.set_mode_param(n, 0.0, "shape")
+            )
+            box.addWidget(slider, 1)
+            box.addWidget(reset)
+            form.addRow(label, row)
+            self.controls.setdefault("shape", {})[name] = slider
+        form.addRow(QLabel("Each control in [-1, 1]; settings that would fold the warp are "
+                           "limited."))  # fmt: skip
         return page
 
     def _page_makeup(self) -> QWidget:

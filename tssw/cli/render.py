@@ -7,13 +7,14 @@ import threading
 from tssw.cli._progress import ProgressBar
 from tssw.errors import Cancelled
 from tssw.modes import MODE_NAMES
+from tssw.modes.shape import CONTROLS
 from tssw.warp import DEFAULT_BETA, METHODS
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "render",
-        help="edit a clip (expression, beauty, makeup, replacement) and encode it",
+        help="edit a clip (expression, beauty, shape, makeup, replacement) and encode it",
         description="Edit every frame of a clip with one mode and write an H.264 MP4 with "
         "the input's audio. Landmarks are tracked once and cached.",
     )
@@ -25,6 +26,12 @@ def register(subparsers) -> None:
     p.add_argument("--strength", type=float, default=1.0, help="beauty strength in [0, 1]")
     p.add_argument("--sex", choices=("F", "M", "any"), default="F", help="beauty subset")
     p.add_argument("--training-set", help="beauty: own shapes .npz (shapes, scores)")
+    shape = p.add_argument_group(
+        "shape controls (--mode shape, or on top of beauty): each in [-1, 1], 0 = unchanged"
+    )
+    for name, label, plus in CONTROLS:
+        shape.add_argument(f"--{name.replace('_', '-')}", dest=f"shape_{name}", type=float,
+                           default=0.0, metavar="V", help=f"{label} (+1: {plus})")  # fmt: skip
     p.add_argument("--template", help="makeup template photo (omit: skin smoothing only)")
     p.add_argument("--detail", type=float, default=0.8, help="makeup detail weight [0, 1]")
     p.add_argument("--colour", type=float, default=0.6, help="makeup colour weight [0, 1]")
@@ -42,13 +49,21 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
+def shape_values(args) -> dict:
+    """The shape controls given on the command line (non-zero ones), name -> value."""
+    values = {name: getattr(args, f"shape_{name}", 0.0) for name, _, _ in CONTROLS}
+    return {k: v for k, v in values.items() if v}
+
+
 def mode_params(args) -> dict:
     """The keyword parameters of the chosen mode from the parsed arguments."""
     if args.mode == "expression":
         return {"c": args.c, "neutral": args.neutral}
     if args.mode == "beauty":
         return {"strength": args.strength, "sex": args.sex, "neutral": args.neutral,
-                "training_set": args.training_set}  # fmt: skip
+                "training_set": args.training_set, "shape": shape_values(args) or None}  # fmt: skip
+    if args.mode == "shape":
+        return shape_values(args)
     if args.mode == "makeup":
         return {"template": args.template, "detail": args.detail, "colour": args.colour,
                 "smooth": args.smooth}  # fmt: skip
@@ -88,4 +103,6 @@ def run(args) -> int:
             b.close()
     print(f"wrote {args.output}: {stats['frames']} frames ({stats['faces']} with a face) "
           f"at {stats['fps']:.1f} fps")  # fmt: skip
+    if stats.get("guard_note"):
+        print(f"fold guard: {stats['guard_note']}")
     return 0

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from tssw.modes.base import Clip, Mode, find_neutral, warp_rows
 
-MODE_NAMES = ("expression", "beauty", "shape", "makeup", "replacement")
+MODE_NAMES = ("expression", "beauty", "makeup", "replacement", "shape")
 
 
 def make_mode(name: str, **params) -> Mode:

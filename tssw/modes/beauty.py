@@ -24,8 +24,9 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.spatial import cKDTree
 
-from tssw.modes import beauty_set, pose
+from tssw.modes import beauty_set, guard, pose
 from tssw.modes.base import Clip, GeometricMode, check_neutral, check_range
+from tssw.modes.shape import ShapeEdit, ShapeParams
 
 # Weight of the pull back to the original points in the LM fit: it removes the free
 # rotation and translation of a distance-only fit and keeps the face the same person.
@@ -42,6 +43,8 @@ class BeautyParams:
     sigma : kernel width in interocular units.
     training_set : path to a shapes .npz (None: the bundled SCUT set).
     neutral : video frame index of the neutral frame, or None to find it.
+    shape : named shape controls applied on top of the learned target, a dict of
+        :data:`tssw.modes.shape.CONTROL_NAMES` to values in [-1, 1] (None: none).
     """
 
     strength: float = 1.0
@@ -50,8 +53,10 @@ class BeautyParams:
     sigma: float = 0.3
     training_set: str | Path | None = None
     neutral: int | None = None
+    shape: dict | None = None
 
     def __post_init__(self):
+        ShapeParams.from_dict(self.shape)  # validates the names and ranges
         check_range("strength", self.strength, 0.0, 1.0)
         check_range("sigma", self.sigma, 0.0, 100.0, lo_open=True)
         if self.sex not in ("F", "M", "any"):
@@ -127,7 +132,11 @@ class BeautyModel:
 
 
 class BeautyMode(GeometricMode):
-    """Move every frame's face towards the kernel target found for the neutral frame."""
+    """Move every frame's face towards the kernel target found for the neutral frame.
+
+    The named shape controls (``params.shape``) move the result further, and the fold
+    guard limits the sum (``report()``: :mod:`tssw.modes.guard`).
+    """
 
     name = "beauty"
 
@@ -135,9 +144,13 @@ class BeautyMode(GeometricMode):
         self.params = params or BeautyParams()
         ts = beauty_set.load(self.params.training_set).for_sex(self.params.sex)
         self.model = BeautyModel(ts, self.params.k, self.params.sigma)
+        self.shape_edit = ShapeEdit(ShapeParams.from_dict(self.params.shape))
+        self.guard = guard.FoldGuard()
 
     def prepare(self, clip: Clip) -> None:
         super().prepare(clip)
+        self.shape_edit.prepare(clip)
+        self.guard.reset(clip)
         self.neutral = check_neutral(clip, self.params.neutral)
         self.neutral68 = clip.points[self.neutral].astype(np.float64)
         norm = beauty_set.normalize(self.neutral68)
@@ -148,8 +161,12 @@ class BeautyMode(GeometricMode):
 
     def targets(self, t: int, Q: np.ndarray) -> np.ndarray:
         P = np.array(Q, dtype=np.float64)
-        if self.params.strength == 0.0 or not np.isfinite(Q[:68]).all():
+        if not np.isfinite(Q[:68]).all():
             return P
-        to_frame = pose.fit_similarity(self.neutral68[pose.STABLE68], Q[pose.STABLE68])
-        P[:68] += self.params.strength * pose.apply_linear(to_frame, self.delta_neutral)
-        return P
+        if self.params.strength > 0.0:
+            to_frame = pose.fit_similarity(self.neutral68[pose.STABLE68], Q[pose.STABLE68])
+            P[:68] += self.params.strength * pose.apply_linear(to_frame, self.delta_neutral)
+        return self.guard.limit(t, Q, self.shape_edit.apply(t, P))
+
+    def report(self) -> dict:
+        return self.guard.report()

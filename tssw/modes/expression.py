@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tssw.modes import pose
+from tssw.modes import guard, pose
 from tssw.modes.base import Clip, GeometricMode, check_neutral, check_range
 
 C_MIN, C_MAX = 0.0, 3.0
@@ -74,9 +74,11 @@ class ExpressionMode(GeometricMode):
 
     def __init__(self, params: ExpressionParams | None = None):
         self.params = params or ExpressionParams()
+        self.guard = guard.FoldGuard()
 
     def prepare(self, clip: Clip) -> None:
         super().prepare(clip)
+        self.guard.reset(clip)
         self.neutral = check_neutral(clip, self.params.neutral)
         self.neutral68 = clip.points[self.neutral].astype(np.float64)
 
@@ -84,4 +86,9 @@ class ExpressionMode(GeometricMode):
         P = np.array(Q, dtype=np.float64)
         if np.isfinite(Q[:68]).all():
             P[:68] = scale_expression(Q[:68], self.neutral68, self.params.c)
+            P = self.guard.limit(t, Q, P)
         return P
+
+    def report(self) -> dict:
+        """What the fold guard did (:mod:`tssw.modes.guard`)."""
+        return self.guard.report()

@@ -26,7 +26,7 @@ import numpy as np
 
 from tssw.errors import LandmarkError
 from tssw.landmarks.similarity import smooth_transforms
-from tssw.modes import blending, pose
+from tssw.modes import blending, guard, pose
 from tssw.modes.base import Clip, check_range
 
 
@@ -84,9 +84,11 @@ class MakeupMode:
             self.template = self.template68 = None
         # Skin smoothing alone moves nothing, so the pipeline skips the warp.
         self.warps = self.template is not None
+        self.guard = guard.FoldGuard()
 
     def prepare(self, clip: Clip) -> None:
         self.clip = clip
+        self.guard.reset(clip)
         if self.template is None:
             return
         from tssw.landmarks.forehead import place_forehead
@@ -100,8 +102,12 @@ class MakeupMode:
         self.align = smooth_transforms(mats, ok)
 
     def targets(self, t: int, Q: np.ndarray) -> np.ndarray:
-        # The template's points go where the frame's are: the frame's points are the targets.
-        return np.array(Q, dtype=np.float64)
+        # The template's points go where the frame's are: the frame's points are the
+        # targets, unless reaching them would fold the warp (then part way, guard).
+        P = np.array(Q, dtype=np.float64)
+        if self.template is None:
+            return P
+        return self.guard.limit(t, pose.apply(self.align[t], self.template_points), P)
 
     def source_image(self, t: int, frame: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if self.template is None:
@@ -149,6 +155,10 @@ class MakeupMode:
         result = frame.copy()
         result[crop] = blending.from_lab(out)
         return result
+
+    def report(self) -> dict:
+        """What the fold guard did (:mod:`tssw.modes.guard`)."""
+        return self.guard.report()
 
     def close(self) -> None:
         """Nothing to release."""

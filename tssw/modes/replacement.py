@@ -21,7 +21,7 @@ import cv2
 import numpy as np
 
 from tssw.landmarks.similarity import smooth_transforms
-from tssw.modes import blending, pose
+from tssw.modes import blending, guard, pose
 from tssw.modes.base import Clip, check_range
 from tssw.modes.retiming import retime
 
@@ -63,6 +63,7 @@ class ReplacementMode:
         self._frames = None
         self._current = (-1, None)
         self._gain = None
+        self.guard = guard.FoldGuard()
 
     def attach_landmarks(self, path, seq) -> None:
         """Receive the source clip's landmark sequence (the pipeline tracks and caches it)."""
@@ -73,6 +74,7 @@ class ReplacementMode:
             raise ValueError("the source clip's landmarks were not attached")
         self.clip = clip
         self._gain = None
+        self.guard.reset(clip)
         src = self.source_seq.points
         self.map = retime(src, clip.points, self.params.offset)
         ok = clip.has_face() & np.isfinite(src[self.map]).all(axis=(1, 2))
@@ -92,10 +94,21 @@ class ReplacementMode:
             S = np.vstack([S, self.source_forehead[s]])
         return pose.apply(self.align[t], S)
 
+    def _warp_source_points(self, t: int) -> np.ndarray:
+        """The warped image's points, rows like the target's (the frame's forehead rows
+        stand in when the source has none)."""
+        S = self._source_points(t)
+        Q = self.clip.control_points(t)
+        if len(S) < len(Q):
+            S = np.vstack([S, Q[len(S) :]])
+        return S
+
     def targets(self, t: int, Q: np.ndarray) -> np.ndarray:
         P = np.array(Q, dtype=np.float64)
         if self.ok[t]:
-            P[_INNER] = self._source_points(t)[_INNER]
+            S = self._warp_source_points(t)
+            P[_INNER] = S[_INNER]
+            P = self.guard.limit(t, S, P)
         return P
 
     def _source_frame(self, i: int) -> np.ndarray:
@@ -123,10 +136,7 @@ class ReplacementMode:
         aligned = cv2.warpAffine(
             src, self.align[t], (W, H), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
         )
-        S = self._source_points(t)
-        if len(S) < len(self.clip.control_points(t)):  # the source has no forehead points
-            S = np.vstack([S, self.clip.control_points(t)[len(S) :]])
-        return aligned, S
+        return aligned, self._warp_source_points(t)
 
     def composite(self, t, frame, warped, Q, P) -> np.ndarray:
         if not self.ok[t]:
@@ -150,6 +160,10 @@ class ReplacementMode:
         src = warped.copy()
         src[crop] = blending.from_lab(lab_s)
         return blending.poisson_blend(src, frame, mask, work_size=200)
+
+    def report(self) -> dict:
+        """What the fold guard did (:mod:`tssw.modes.guard`)."""
+        return self.guard.report()
 
     def close(self) -> None:
         if self._frames is not None:
