@@ -8,7 +8,8 @@ from tssw.cli._progress import ProgressBar
 from tssw.errors import Cancelled
 from tssw.modes import MODE_NAMES
 from tssw.modes.shape import CONTROLS
-from tssw.warp import DEFAULT_BETA, METHODS
+from tssw.pipeline import DEFAULT_METHOD, METHODS
+from tssw.warp import DEFAULT_BETA
 
 
 def register(subparsers) -> None:
@@ -42,7 +43,11 @@ def register(subparsers) -> None:
     p.add_argument(
         "--beta", type=float, default=DEFAULT_BETA, help=f"TSSW feature weight ({DEFAULT_BETA:g})"
     )
-    p.add_argument("--method", choices=METHODS, default="tssw")
+    p.add_argument(
+        "--method", choices=list(METHODS), default=DEFAULT_METHOD, metavar="METHOD",
+        help="how frames are warped (default %(default)s): "
+        + "; ".join(f"{k}: {v}" for k, v in METHODS.items()),
+    )  # fmt: skip
     p.add_argument("--landmarks", help="landmarks JSON of the input (default: track, cached)")
     p.add_argument("--range", dest="frame_range", help="frames A:B (end exclusive)")
     p.add_argument("--crf", type=int, default=18, help="x264 quality (18)")
@@ -103,6 +108,10 @@ def run(args) -> int:
             b.close()
     print(f"wrote {args.output}: {stats['frames']} frames ({stats['faces']} with a face) "
           f"at {stats['fps']:.1f} fps")  # fmt: skip
+    tr = stats.get("track") or {}
+    if tr:
+        print(f"face track: {tr['detected']} frames detected, {tr['bridged']} bridged, "
+              f"{tr['faded']} faded, {tr['lost']} without a face")  # fmt: skip
     if stats.get("guard_note"):
         print(f"fold guard: {stats['guard_note']}")
     return 0
