@@ -67,7 +67,9 @@ def feature_mask(shape_hw, points68, grow: float = 0.08) -> np.ndarray:
     for part in (pose.RIGHT_EYE, pose.LEFT_EYE, pose.INNER_LIPS):
         mask |= _hull_mask(shape_hw, p[part])
     r = max(int(round(grow * width)), 1)
-    return cv2.dilate(mask, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1,) * 2))
+    # A square kernel: OpenCV dilates with it in time independent of its size (an ellipse
+    # of this radius cost 4 ms a frame at 720p); the masks are feathered afterwards.
+    return cv2.dilate(mask, cv2.getStructuringElement(cv2.MORPH_RECT, (2 * r + 1,) * 2))
 
 
 def lips_mask(shape_hw, points68) -> np.ndarray:
@@ -119,13 +121,10 @@ def poisson_blend(src: np.ndarray, dst: np.ndarray, mask: np.ndarray, work_size=
     ``cv2.seamlessClone`` at about ``work_size`` pixels across the mask's box and
     upsampled; outside the mask the result is ``dst``.
     """
-    ys, xs = np.nonzero(mask)
-    if len(xs) == 0:
+    box = box_of(mask, pad=4)
+    if box is None:
         return dst.copy()
-    H, W = mask.shape
-    pad = 4
-    x0, y0 = max(xs.min() - pad, 0), max(ys.min() - pad, 0)
-    x1, y1 = min(xs.max() + pad + 1, W), min(ys.max() + pad + 1, H)
+    x0, y0, x1, y1 = box
     s, d, m = src[y0:y1, x0:x1], dst[y0:y1, x0:x1], mask[y0:y1, x0:x1]
     h, w = m.shape
     f = min(1.0, work_size / max(h, w))
@@ -154,9 +153,8 @@ def poisson_blend(src: np.ndarray, dst: np.ndarray, mask: np.ndarray, work_size=
 
 def box_of(mask: np.ndarray, pad: int = 0):
     """(x0, y0, x1, y1) bounding box of a mask's non-zero pixels grown by ``pad``, or None."""
-    ys, xs = np.nonzero(mask)
-    if len(xs) == 0:
+    x, y, w, h = cv2.boundingRect(mask)
+    if w == 0 or h == 0:
         return None
     H, W = mask.shape
-    return (max(xs.min() - pad, 0), max(ys.min() - pad, 0),
-            min(xs.max() + pad + 1, W), min(ys.max() + pad + 1, H))  # fmt: skip
+    return (max(x - pad, 0), max(y - pad, 0), min(x + w + pad, W), min(y + h + pad, H))

@@ -40,6 +40,12 @@ DENSE_MIN = 0.3
 #: Triangles of quality (4 sqrt(3) area / sum of squared edges, 1 for equilateral) below
 #: this are left out of the triangle check.
 SLIVER = 0.15
+#: Transfer modes: the hull checked is the targets' shrunk by this about its centre.
+FACE_SHRINK = 0.85
+#: Transfer modes: at most this many rounds of letting the points near a fold give way.
+LOCAL_STEPS = 4
+#: Transfer modes: rows that never give way (brows, eyes, lips: where makeup must land).
+FIXED_ROWS = np.arange(17, 27).tolist() + np.arange(36, 68).tolist()
 #: Lattice level of the field check (the warper's default).
 LEVEL = 6
 
@@ -142,7 +148,10 @@ def mba_levels(size, points: np.ndarray, values: np.ndarray, start: int, level: 
     return levels
 
 
-def field_min_det(S: np.ndarray, P: np.ndarray, size, *, level: int = LEVEL, step: float = 3.0):
+def field_min_det(
+    S: np.ndarray, P: np.ndarray, size, *, level: int = LEVEL, step: float | None = None,
+    within: np.ndarray | None = None, where: bool = False,
+):  # fmt: skip
     """Minimum Jacobian determinant of the MBA field taking ``P`` to ``S`` (ring pinned).
 
     Parameters
@@ -150,22 +159,29 @@ def field_min_det(S: np.ndarray, P: np.ndarray, size, *, level: int = LEVEL, ste
     S, P : (K, 2) finite source points and targets.
     size : (height, width) of the frame.
     level : finest lattice level (the warper's).
-    step : sampling distance in pixels of the finite differences, over the warper's ROI.
+    step : sampling distance in pixels of the finite differences, over the warper's ROI
+        (None: the face's size / 80, at least 3).
+    within : (M, 2) polygon, or None: only samples inside its convex hull count (a
+        transfer mode composites only the face; a fold outside it is never seen).
+    where : also return the (x, y) pixel of the minimum.
     """
     H, W = size
+    if step is None:  # about 80 samples across the face: the field is smooth at that scale
+        step = max(3.0, float(np.ptp(P, axis=0).max()) / 80.0)
     region = face_region(np.vstack([S, P]), H, W, level)
     pts = np.vstack([P, region.ring])
     vals = np.vstack([S - P, np.zeros_like(region.ring)])
     e = 1.0  # tssw.solver.OUTSIDE_MARGIN_PX
     inside = (pts[:, 0] >= -e) & (pts[:, 0] <= W - 1 + e) & (pts[:, 1] >= -e)
     inside &= pts[:, 1] <= H - 1 + e
+    none = (1.0, None) if where else 1.0
     if not inside[: len(P)].any():
-        return 1.0
+        return none
     x0, y0, x1, y1 = region.roi
     xs = np.arange(x0, x1 - 1, step, dtype=float)
     ys = np.arange(y0, y1 - 1, step, dtype=float)
     if len(xs) < 2 or len(ys) < 2:
-        return 1.0
+        return none
     fx = np.zeros((len(ys), len(xs)))
     fy = np.zeros_like(fx)
     for s, lat in mba_levels(size, pts[inside], vals[inside], region.start_level, level):
@@ -176,7 +192,21 @@ def field_min_det(S: np.ndarray, P: np.ndarray, size, *, level: int = LEVEL, ste
     dfx_dy, dfx_dx = np.gradient(fx, step)
     dfy_dy, dfy_dx = np.gradient(fy, step)
     det = (1 + dfx_dx) * (1 + dfy_dy) - dfx_dy * dfy_dx
-    return float(det.min())
+    if within is not None:
+        import cv2
+
+        poly = (np.asarray(within, dtype=np.float64) - (x0, y0)) / step
+        inside = np.zeros(det.shape, np.uint8)
+        cv2.fillConvexPoly(inside, cv2.convexHull(np.round(poly).astype(np.int32)), 1)
+        if not inside.any():
+            return none
+        det = np.where(inside > 0, det, np.inf)
+    k = int(np.argmin(det))
+    low = float(det.flat[k])
+    if not where:
+        return low
+    r, c = np.unravel_index(k, det.shape)
+    return low, (float(xs[c]), float(ys[r]))
 
 
 def jacobian_det(field: np.ndarray) -> np.ndarray:
@@ -194,23 +224,34 @@ class FoldGuard:
     ``targets``; frames are cached, so the editor's repeated calls cost nothing.
     """
 
-    def __init__(self, tri_min: float = TRI_MIN, dense_min: float = DENSE_MIN):
+    def __init__(self, tri_min: float = TRI_MIN, dense_min: float = DENSE_MIN, face_only=False):
         self.tri_min, self.dense_min = tri_min, dense_min
+        # Transfer modes (makeup, replacement) show the warped image only inside the face:
+        # there only the field inside the targets' hull is checked, and no triangle check.
+        self.face_only = bool(face_only)
         self.size = None
         self.scales: dict[int, tuple[float, float]] = {}
+        self._weights: dict[int, np.ndarray] = {}
 
     def reset(self, clip) -> None:
         self.size = clip.size
         self.scales = {}
+        self._weights = {}
 
     def scale(self, S: np.ndarray, P: np.ndarray) -> tuple[float, float]:
         """(s, estimated minimum determinant) for finite (K, 2) ``S`` and ``P``."""
         if not np.abs(P - S).max() > 1e-3:
             return 1.0, 1.0
         H, W = self.size
-        ring = face_region(np.vstack([S, P]), H, W, LEVEL).ring
-        s = triangle_limit(S, P, ring, self.tri_min)
-        det = field_min_det(S, S + s * (P - S), self.size)
+        within = None
+        if self.face_only:  # the face without its feathered rim (the composite's seam)
+            c = P.mean(axis=0)
+            within = c + FACE_SHRINK * (P - c)
+        s = 1.0
+        if not self.face_only:
+            ring = face_region(np.vstack([S, P]), H, W, LEVEL).ring
+            s = triangle_limit(S, P, ring, self.tri_min)
+        det = field_min_det(S, S + s * (P - S), self.size, within=within)
         # det(s) = 1 + s tr(grad f) + s^2 det(grad f) is close to linear in s: secant steps
         # from (0, 1) aim a little above the bound, then halve if that still fails.
         aim = self.dense_min + 0.03
@@ -218,10 +259,33 @@ class FoldGuard:
             if det >= self.dense_min or s <= 1e-3:
                 break
             s = s * min(max((1.0 - aim) / max(1.0 - det, 1e-6), 0.1), 0.9)
-            det = field_min_det(S, S + s * (P - S), self.size)
+            det = field_min_det(S, S + s * (P - S), self.size, within=within)
         if det < self.dense_min:
             s, det = 0.0, 1.0
         return s, det
+
+    def local_scale(self, S: np.ndarray, P: np.ndarray, movable=None) -> tuple[np.ndarray, float]:
+        """Per-row scales (K,) for a transfer: only the points near a fold give way.
+
+        ``movable`` (K,) bool marks the rows that may give way (None: all); a transfer keeps
+        the template's eyes, brows and lips registered while, say, a jaw point that a
+        turned face cannot reach is let go part of the way. Returns (scales, minimum
+        determinant); the determinant may stay below the bound when only fixed rows fold.
+        """
+        w = np.ones(len(P))
+        free = np.ones(len(P), bool) if movable is None else np.asarray(movable, bool)
+        c = P.mean(axis=0)
+        within = c + FACE_SHRINK * (P - c)
+        det, at = field_min_det(S, P, self.size, within=within, where=True)
+        for _ in range(LOCAL_STEPS):
+            if det >= self.dense_min or at is None or not free.any():
+                break
+            d = np.where(free, np.linalg.norm(P - np.asarray(at), axis=1), np.inf)
+            near = np.argsort(d)[:3]
+            w[near] *= 0.5
+            det, at = field_min_det(S, S + w[:, None] * (P - S), self.size, within=within,
+                                    where=True)  # fmt: skip
+        return w, det
 
     def limit(self, t: int, S: np.ndarray, P: np.ndarray) -> np.ndarray:
         """Targets ``S + s (P - S)`` (all rows) with the frame's guard scale ``s``."""
@@ -235,6 +299,16 @@ class FoldGuard:
         ok = np.isfinite(S[rows]).all(1) & np.isfinite(P[rows]).all(1)
         if ok.sum() < 3:
             return P
+        if self.face_only:
+            if t not in self.scales:
+                free = ~np.isin(rows, FIXED_ROWS)
+                w, det = self.local_scale(S[rows][ok], P[rows][ok], free[ok])
+                full = np.ones(len(P))
+                full[rows[ok]] = w
+                self._weights[t] = full
+                self.scales[t] = (float(w.min()), det)
+            w = self._weights[t][:, None]
+            return np.where(np.isfinite(S), S + w * (P - S), P)
         if t not in self.scales:
             self.scales[t] = self.scale(S[rows][ok], P[rows][ok])
         s = self.scales[t][0]
@@ -253,7 +327,8 @@ class FoldGuard:
             "no frame needed limiting"
             if limited == 0
             else f"{limited} of {len(s)} frames limited to keep the warp from folding "
-            f"(edit scaled to {s.min():.0%} at least, {np.median(s[s < 1]):.0%} median)"
+            f"({'points near a fold moved' if self.face_only else 'edit scaled'} to "
+            f"{s.min():.0%} at least, {np.median(s[s < 1]):.0%} median)"
         )
         return {
             "guard_frames": len(s),

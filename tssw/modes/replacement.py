@@ -63,7 +63,7 @@ class ReplacementMode:
         self._frames = None
         self._current = (-1, None)
         self._gain = None
-        self.guard = guard.FoldGuard()
+        self.guard = guard.FoldGuard(face_only=True)
 
     def attach_landmarks(self, path, seq) -> None:
         """Receive the source clip's landmark sequence (the pipeline tracks and caches it)."""
