@@ -55,8 +55,14 @@ def test_render_replacement_on_a_real_clip(tmp_path, monkeypatch):
 
     monkeypatch.setenv("TSSW_CACHE", str(tmp_path / "cache"))
     # A different-looking source made with a real codec: the sample mirrored and recoloured.
+    # (Its tone is matched to the target's, so what shows is its texture: a dark moustache
+    # and brows painted on, symmetric about the face so mirroring cannot hide them.)
     src_frames = [np.ascontiguousarray(f[:, ::-1] * np.array([0.8, 0.9, 1.15])).clip(0, 255)
                   .astype(np.uint8) for f in sample_frames(50)]  # fmt: skip
+    for f in src_frames:
+        f[176:184, 163:197] = (30, 30, 40)
+        f[138:144, 152:172] = (30, 30, 40)
+        f[138:144, 188:208] = (30, 30, 40)
     source = write_clip(tmp_path / "source.mp4", src_frames)
     out = tmp_path / "rep.mp4"
     stats = render(SAMPLE, out, "replacement", {"source": source}, frame_range="0:40")
@@ -76,3 +82,28 @@ def test_render_replacement_on_a_real_clip(tmp_path, monkeypatch):
     with pytest.raises(ValueError, match="need source frames"):
         render(SAMPLE, tmp_path / "x.mp4", "replacement", {"source": source, "offset": 0})
     assert not (tmp_path / "x.mp4").exists()
+
+
+def test_report_says_how_the_source_was_retimed():
+    from types import SimpleNamespace
+
+    from tssw.modes import Clip, make_mode
+
+    target = _talking(0.3 * np.abs(np.sin(np.linspace(0, 2 * np.pi, 20))))
+    source = _talking(0.3 * np.abs(np.sin(np.linspace(0, 2 * np.pi, 30))))
+    video = SimpleNamespace(width=360, height=288)
+    seq = SimpleNamespace(points=source, forehead=None, video=video)
+    for offset, mean, lo, hi in ((4, 4.0, 4, 4), (None, None, None, None)):
+        mode = make_mode("replacement", source=str(SAMPLE), offset=offset)
+        mode.attach_landmarks(str(SAMPLE), seq)
+        mode.prepare(Clip(target, None, (288, 360)))
+        rep = mode.report()
+        off = mode.map - np.arange(20)
+        assert rep["retime_mean_offset"] == pytest.approx(off.mean())
+        assert (rep["retime_min_offset"], rep["retime_max_offset"]) == (off.min(), off.max())
+        if mean is not None:
+            assert rep["retime_mean_offset"] == mean and (lo, hi) == (off.min(), off.max())
+            assert "fixed offset: mean offset +4.0 frames (range +4 .. +4)" in rep["retime_note"]
+        else:
+            assert "DTW" in rep["retime_note"]
+        assert rep["source_mirrored"] is False

@@ -114,12 +114,14 @@ def decompose(lab: np.ndarray, radius: int, eps: float = 100.0):
     return structure, L - structure, lab[..., 1:]
 
 
-def poisson_blend(src: np.ndarray, dst: np.ndarray, mask: np.ndarray, work_size=160):
+def poisson_blend(src: np.ndarray, dst: np.ndarray, mask: np.ndarray, work_size=160,
+                  feather_px: float = 1.5):  # fmt: skip
     """Poisson-blend ``src`` into ``dst`` (same size uint8 BGR) inside ``mask`` (uint8).
 
     The membrane (boundary mismatch interpolated harmonically) is solved by
     ``cv2.seamlessClone`` at about ``work_size`` pixels across the mask's box and
-    upsampled; outside the mask the result is ``dst``.
+    upsampled; the blended face is laid over ``dst`` with an edge feathered inwards over
+    ``feather_px`` pixels; outside the mask the result is ``dst``.
     """
     box = box_of(mask, pad=4)
     if box is None:
@@ -143,7 +145,10 @@ def poisson_blend(src: np.ndarray, dst: np.ndarray, mask: np.ndarray, work_size=
     cloned = cv2.seamlessClone(s_s, d_s, m_s, centre, cv2.NORMAL_CLONE)
     membrane = cloned.astype(np.float32) - s_s.astype(np.float32)
     membrane = cv2.resize(membrane, (w, h), interpolation=cv2.INTER_LINEAR)
-    alpha = feather(cv2.erode(m, np.ones((3, 3), np.uint8)), 1.5)[..., None]
+    # The soft edge lies inside the mask (eroded by its width), so nothing from outside it.
+    r = max(int(round(feather_px)), 1)
+    inner = cv2.erode(m, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1,) * 2))
+    alpha = feather(inner, feather_px)[..., None]
     blended = s.astype(np.float32) + membrane
     out = dst.copy()
     region = alpha * blended + (1 - alpha) * d.astype(np.float32)

@@ -264,14 +264,17 @@ class FoldGuard:
             s, det = 0.0, 1.0
         return s, det
 
-    def local_scale(self, S: np.ndarray, P: np.ndarray, movable=None) -> tuple[np.ndarray, float]:
+    def local_scale(self, S, P, movable=None, anchor=None) -> tuple[np.ndarray, float]:
         """Per-row scales (K,) for a transfer: only the points near a fold give way.
 
-        ``movable`` (K,) bool marks the rows that may give way (None: all); a transfer keeps
-        the template's eyes, brows and lips registered while, say, a jaw point that a
-        turned face cannot reach is let go part of the way. Returns (scales, minimum
-        determinant); the determinant may stay below the bound when only fixed rows fold.
+        A row with scale ``w`` gets the target ``A + w (P - A)``, ``A`` the ``anchor``
+        (K, 2) (None: ``S``, i.e. the row's displacement shrinks). ``movable`` (K,) bool
+        marks the rows that may give way (None: all): makeup keeps the template's eyes,
+        brows and lips registered while a jaw point a turned face cannot reach is let go
+        part of the way. Returns (scales, minimum determinant); the determinant may stay
+        below the bound when only fixed rows fold.
         """
+        A = S if anchor is None else anchor
         w = np.ones(len(P))
         free = np.ones(len(P), bool) if movable is None else np.asarray(movable, bool)
         c = P.mean(axis=0)
@@ -283,12 +286,17 @@ class FoldGuard:
             d = np.where(free, np.linalg.norm(P - np.asarray(at), axis=1), np.inf)
             near = np.argsort(d)[:3]
             w[near] *= 0.5
-            det, at = field_min_det(S, S + w[:, None] * (P - S), self.size, within=within,
+            det, at = field_min_det(S, A + w[:, None] * (P - A), self.size, within=within,
                                     where=True)  # fmt: skip
         return w, det
 
-    def limit(self, t: int, S: np.ndarray, P: np.ndarray) -> np.ndarray:
-        """Targets ``S + s (P - S)`` (all rows) with the frame's guard scale ``s``."""
+    def limit(self, t: int, S: np.ndarray, P: np.ndarray, anchor=None, movable=None):
+        """Limited targets (all rows) of frame ``t``.
+
+        Geometric modes: ``S + s (P - S)`` with the frame's guard scale ``s``. Transfer
+        modes (``face_only``): per-row ``A + w (P - A)`` (:meth:`local_scale`; ``anchor`` A
+        defaults to ``S``, ``movable`` (len(P),) bool to all rows but brows, eyes, lips).
+        """
         from tssw.modes.base import warp_rows
 
         P = np.asarray(P, dtype=np.float64)
@@ -300,15 +308,16 @@ class FoldGuard:
         if ok.sum() < 3:
             return P
         if self.face_only:
+            A = S if anchor is None else np.asarray(anchor, dtype=np.float64)
             if t not in self.scales:
-                free = ~np.isin(rows, FIXED_ROWS)
-                w, det = self.local_scale(S[rows][ok], P[rows][ok], free[ok])
+                free = ~np.isin(rows, FIXED_ROWS) if movable is None else np.asarray(movable)[rows]
+                w, det = self.local_scale(S[rows][ok], P[rows][ok], free[ok], A[rows][ok])
                 full = np.ones(len(P))
                 full[rows[ok]] = w
                 self._weights[t] = full
                 self.scales[t] = (float(w.min()), det)
             w = self._weights[t][:, None]
-            return np.where(np.isfinite(S), S + w * (P - S), P)
+            return np.where(np.isfinite(A), A + w * (P - A), P)
         if t not in self.scales:
             self.scales[t] = self.scale(S[rows][ok], P[rows][ok])
         s = self.scales[t][0]

@@ -7,9 +7,17 @@
    frame is moved by that affine and TSSW warps it so its jaw and forehead land on the
    target's outline (the inner face keeps the source's own shape: that is the identity).
 3. Composite: the seam runs inside the target's face boundary (the outline shrunk by
-   ``inset`` x face width); the source's lightness is matched to the target's by a
-   per-frame gain in CIELAB L, smoothed over time (an exponential moving average), so the
-   face does not pulse; then Poisson blending.
+   ``inset`` x face width, and off the hairline: the forehead points are lowered by
+   ``hairline`` of their height above the brows, so no hair of either face is cut); the
+   source's colour statistics (mean and spread of CIELAB L, a, b inside the mask) are
+   matched to the target's every frame, the statistics smoothed over time (an
+   exponential moving average, ``tone_smoothing``) so the tone does not flicker; then
+   Poisson blending with a feathered edge (``feather`` x face width).
+
+The source frame is resampled twice (the affine alignment, Lanczos, then the warper's
+bicubic remap): one bicubic remap from the source frame would need the warper's field in
+``composite``, which the pipeline does not hand over (see the branch report).
+``report()`` gives the retiming (mean source-minus-target offset and its range).
 """
 
 from __future__ import annotations
@@ -26,6 +34,8 @@ from tssw.modes.base import Clip, check_range
 from tssw.modes.retiming import retime
 
 _INNER = np.arange(17, 68)  # brows, nose, eyes, mouth: taken from the source
+#: Degrees of yaw beyond which a source turned the other way than the target is mirrored.
+MIRROR_YAW = 8.0
 
 
 @dataclass(frozen=True)
@@ -35,19 +45,26 @@ class ReplacementParams:
     source : the clip whose face is pasted.
     offset : None to retime by DTW, else target frame t shows source frame t + offset.
     inset : seam inside the face outline, as a fraction of the face width, in [0, 0.3].
-    gain_smoothing : EMA weight of the newest frame's luminance gain, in (0, 1].
+    hairline : share of the forehead's height (brows to forehead points) the seam stays
+        below the hairline, in [0, 1].
+    feather : width of the seam's soft edge, as a fraction of the face width, in [0, 0.2].
+    tone_smoothing : EMA weight of the newest frame's colour statistics, in (0, 1].
     """
 
     source: str | Path
     offset: int | None = None
-    inset: float = 0.06
-    gain_smoothing: float = 0.1
+    inset: float = 0.05
+    hairline: float = 0.5
+    feather: float = 0.04
+    tone_smoothing: float = 0.1
 
     def __post_init__(self):
         if not Path(self.source).is_file():
             raise FileNotFoundError(f"source clip not found: {self.source}")
         check_range("inset", self.inset, 0.0, 0.3)
-        check_range("gain_smoothing", self.gain_smoothing, 0.0, 1.0, lo_open=True)
+        check_range("hairline", self.hairline, 0.0, 1.0)
+        check_range("feather", self.feather, 0.0, 0.2)
+        check_range("tone_smoothing", self.tone_smoothing, 0.0, 1.0, lo_open=True)
 
 
 class ReplacementMode:
@@ -62,7 +79,7 @@ class ReplacementMode:
         self._reader = None
         self._frames = None
         self._current = (-1, None)
-        self._gain = None
+        self._stats = None
         self.guard = guard.FoldGuard(face_only=True)
 
     def attach_landmarks(self, path, seq) -> None:
@@ -73,9 +90,16 @@ class ReplacementMode:
         if self.source_seq is None:
             raise ValueError("the source clip's landmarks were not attached")
         self.clip = clip
-        self._gain = None
+        self._stats = None
+        self._last_t = None
         self.guard.reset(clip)
         src = self.source_seq.points
+        self.mirrored = self._turned_the_other_way(src, clip, self.source_seq.video)
+        if self.mirrored:
+            from tssw.landmarks.layout import mirror68
+
+            src = mirror68(src, self.source_seq.video.width)
+        self.source_points = src
         self.map = retime(src, clip.points, self.params.offset)
         ok = clip.has_face() & np.isfinite(src[self.map]).all(axis=(1, 2))
         self.ok = ok
@@ -85,11 +109,32 @@ class ReplacementMode:
             mats[t] = pose.fit_affine(S[pose.STABLE68], clip.points[t][pose.STABLE68])
         self.align = smooth_transforms(mats, ok)
         fh = self.source_seq.forehead
+        if self.mirrored and fh is not None:
+            fh = fh[:, ::-1].copy()
+            fh[..., 0] = (self.source_seq.video.width - 1) - fh[..., 0]
         self.source_forehead = fh if clip.forehead is not None and np.isfinite(fh).any() else None
+
+    @staticmethod
+    def _turned_the_other_way(src: np.ndarray, clip: Clip, video) -> bool:
+        """True when the two faces are turned to opposite sides (median yaw beyond
+        ``MIRROR_YAW`` each): then the source is mirrored, or the target's near cheek
+        would have to come from the source's hidden one."""
+        from tssw.modes.template import head_pose
+
+        def median_yaw(points, size):
+            ok = np.flatnonzero(np.isfinite(points).all(axis=(1, 2)))
+            if len(ok) == 0:
+                return 0.0
+            pick = ok[np.linspace(0, len(ok) - 1, min(len(ok), 15)).astype(int)]
+            return float(np.median([head_pose(points[i], size)[0] for i in pick]))
+
+        ys = median_yaw(src, (video.height, video.width))
+        yt = median_yaw(clip.points, clip.size)
+        return ys * yt < 0 and min(abs(ys), abs(yt)) > MIRROR_YAW
 
     def _source_points(self, t: int) -> np.ndarray:
         s = self.map[t]
-        S = self.source_seq.points[s]
+        S = self.source_points[s]
         if self.source_forehead is not None:
             S = np.vstack([S, self.source_forehead[s]])
         return pose.apply(self.align[t], S)
@@ -108,7 +153,11 @@ class ReplacementMode:
         if self.ok[t]:
             S = self._warp_source_points(t)
             P[_INNER] = S[_INNER]
-            P = self.guard.limit(t, S, P)
+            # A source face that cannot reach the target's outline without folding takes
+            # on part of the target's own inner shape there (not a torn face).
+            movable = np.zeros(len(P), bool)
+            movable[_INNER] = True
+            P = self.guard.limit(t, S, P, anchor=Q, movable=movable)
         return P
 
     def _source_frame(self, i: int) -> np.ndarray:
@@ -133,37 +182,77 @@ class ReplacementMode:
             return frame, self.clip.control_points(t)
         H, W = frame.shape[:2]
         src = self._source_frame(int(self.map[t]))
+        if self.mirrored:
+            src = cv2.flip(src, 1)
+        # Lanczos for the alignment: the warper's bicubic remap follows, so this first
+        # resampling must lose as little sharpness as it can.
         aligned = cv2.warpAffine(
-            src, self.align[t], (W, H), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
+            src, self.align[t], (W, H), flags=cv2.INTER_LANCZOS4, borderMode=cv2.BORDER_REPLICATE
         )
         return aligned, self._warp_source_points(t)
+
+    def seam_mask(self, shape_hw, Q: np.ndarray) -> np.ndarray:
+        """uint8 (H, W) mask of the pasted face: the outline shrunk by ``inset``, the
+        forehead points lowered off the hairline by ``hairline``."""
+        Q68 = np.asarray(Q[:68], dtype=np.float64)
+        forehead = None
+        if len(Q) >= 75 and np.isfinite(Q[68:75]).all():
+            brow = Q68[pose.BROWS].mean(axis=0)
+            forehead = Q[68:75] + self.params.hairline * (brow - Q[68:75])
+        return blending.face_mask(shape_hw, Q68, forehead, shrink=self.params.inset)
 
     def composite(self, t, frame, warped, Q, P) -> np.ndarray:
         if not self.ok[t]:
             return frame
         Q68 = np.asarray(Q[:68], dtype=np.float64)
-        forehead = Q[68:75] if len(Q) >= 75 else None
-        mask = blending.face_mask(frame.shape[:2], Q68, forehead, shrink=self.params.inset)
-        inside = mask > 0
-        if not inside.any():
-            return frame
+        mask = self.seam_mask(frame.shape[:2], Q)
         box = blending.box_of(mask, pad=4)
+        if box is None:
+            return frame
         x0, y0, x1, y1 = box
         crop = (slice(y0, y1), slice(x0, x1))
         lab_t = blending.to_lab(frame[crop])
         lab_s = blending.to_lab(warped[crop])
-        m = inside[crop]
-        raw = float(lab_t[..., 0][m].mean() / max(lab_s[..., 0][m].mean(), 1e-3))
-        k = self.params.gain_smoothing
-        self._gain = raw if self._gain is None else (1 - k) * self._gain + k * raw
-        lab_s[..., 0] = np.clip(lab_s[..., 0] * self._gain, 0, 100)
+        m = mask[crop] > 0
+        # Colour statistics (mean, spread of L, a, b) of both faces inside the seam.
+        now = np.stack([lab_t[m].mean(0), lab_t[m].std(0) + 1e-3,
+                        lab_s[m].mean(0), lab_s[m].std(0) + 1e-3])  # fmt: skip
+        k = self.params.tone_smoothing
+        fresh = self._stats is None or self._last_t is None or abs(t - self._last_t) > 1
+        self._stats = now if fresh else (1 - k) * self._stats + k * now
+        self._last_t = t
+        mu_t, sd_t, mu_s, sd_s = self._stats
+        # Spread ratios bounded: a matched tone, not a different contrast.
+        gain = np.clip(sd_t / sd_s, 0.7, 1.4)
+        lab_s = (lab_s - mu_s) * gain + mu_t
+        lab_s[..., 0] = np.clip(lab_s[..., 0], 0, 100)
         src = warped.copy()
-        src[crop] = blending.from_lab(lab_s)
-        return blending.poisson_blend(src, frame, mask, work_size=200)
+        src[crop] = blending.from_lab(lab_s.astype(np.float32))
+        width = np.ptp(Q68[pose.JAW, 0])
+        edge = max(self.params.feather * width, 1.5)
+        return blending.poisson_blend(src, frame, mask, work_size=200, feather_px=edge)
+
+    def retiming(self) -> dict:
+        """How the source was retimed: source-minus-target frame offsets over face frames."""
+        idx = np.flatnonzero(self.ok)
+        if len(idx) == 0:
+            return {"retime_mean_offset": None, "retime_note": "no frame had both faces"}
+        off = self.map[idx] - idx
+        how = "DTW" if self.params.offset is None else "fixed offset"
+        mirror = "; the source is mirrored (its face is turned the other way)"
+        return {
+            "source_mirrored": bool(self.mirrored),
+            "retime_mean_offset": float(off.mean()),
+            "retime_min_offset": int(off.min()),
+            "retime_max_offset": int(off.max()),
+            "retime_note": f"source retimed by {how}: mean offset {off.mean():+.1f} frames "
+            f"(range {int(off.min()):+d} .. {int(off.max()):+d})"
+            + (mirror if self.mirrored else ""),
+        }
 
     def report(self) -> dict:
-        """What the fold guard did (:mod:`tssw.modes.guard`)."""
-        return self.guard.report()
+        """The retiming and what the fold guard did (:mod:`tssw.modes.guard`)."""
+        return {**self.guard.report(), **self.retiming()}
 
     def close(self) -> None:
         if self._frames is not None:
