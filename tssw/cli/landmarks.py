@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import sys
 
 from tssw.errors import TsswError
@@ -19,6 +18,7 @@ def register(subparsers) -> None:
     )
     p.add_argument("video", help="video file, image, folder of images or pattern")
     p.add_argument("-o", "--output", required=True, help="output .json (or .csv) file")
+    p.add_argument("-y", "--overwrite", action="store_true", help="replace the output if it exists")
     p.add_argument(
         "--every", type=int, default=30, metavar="N", help="run the detector every N frames"
     )
@@ -39,16 +39,15 @@ def run(args) -> int:
     from tssw.cli._progress import ProgressBar
     from tssw.landmarks.io import save_csv, save_json
     from tssw.landmarks.pipeline import track_video
+    from tssw.outputs import check_output
 
     if args.every < 1:
         raise ValueError(f"--every must be at least 1, got {args.every}")
     if args.track < 0:
         raise ValueError(f"--track must be 0 or more, got {args.track}")
-    out = os.path.abspath(args.output)
-    if os.path.exists(args.video) and os.path.exists(out) and os.path.samefile(args.video, out):
-        raise TsswError("the output would overwrite the input video")
-    if not os.path.isdir(os.path.dirname(out)):
-        raise TsswError(f"output folder does not exist: {os.path.dirname(out)}")
+    # Up front, before minutes of tracking: never an input frame, never an existing file
+    # without --overwrite, a .json/.csv name in a writable folder.
+    out = check_output(args.output, "landmarks", inputs=[args.video], overwrite=args.overwrite)
     bar = None if args.quiet else ProgressBar(None, label="landmarks")
     try:
         seq = track_video(
@@ -64,12 +63,26 @@ def run(args) -> int:
         raise
     if bar:
         bar.close()
+    seen = seq.meta.get("tracks_seen", [])
+    if args.track > 0 and args.track not in seen:  # nothing would be written but misses
+        found = ", ".join(map(str, seen)) if seen else "none (no face was found)"
+        raise TsswError(f"track {args.track} does not exist in {args.video}; tracks found: {found}")
     (save_csv if out.lower().endswith(".csv") else save_json)(seq, out)
-    found = int(seq.found.sum())
-    print(
-        f"{args.output}: {len(seq)} frames, face in {found} "
-        f"({len(seq) - found} without), track {args.track}, "
-        f"{seq.meta.get('detections')} detector runs",
-        file=sys.stderr,
-    )
+    print(summary(seq, args.output, args.track), file=sys.stderr)
     return 0
+
+
+def summary(seq, name: str, track: int = 0, low: float = 0.5) -> str:
+    """One line per clip: frames with the face, lost, re-acquisitions, cuts, and frames
+    where some point's confidence is below ``low`` (a covered part of the face)."""
+    found = seq.found
+    n_found = int(found.sum())
+    low_frames = int(((seq.point_confidence < low).any(axis=1) & found).sum())
+    cuts = ", ".join(str(k) for k in seq.cuts[:10]) + (" ..." if len(seq.cuts) > 10 else "")
+    return (
+        f"{name}: {len(seq)} frames, face in {n_found} ({len(seq) - n_found} without), "
+        f"track {track}, {seq.meta.get('reacquisitions', 0)} re-acquisitions, "
+        f"{len(seq.cuts)} cuts{f' (at {cuts})' if seq.cuts else ''}, "
+        f"{low_frames} frames with low-confidence points, "
+        f"{seq.meta.get('detections')} detector runs"
+    )
