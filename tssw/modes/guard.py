@@ -43,7 +43,7 @@ SLIVER = 0.15
 #: Transfer modes: the hull checked is the targets' shrunk by this about its centre.
 FACE_SHRINK = 0.85
 #: Transfer modes: at most this many rounds of letting the points near a fold give way.
-LOCAL_STEPS = 4
+LOCAL_STEPS = 6
 #: Transfer modes: rows that never give way (brows, eyes, lips: where makeup must land).
 FIXED_ROWS = np.arange(17, 27).tolist() + np.arange(36, 68).tolist()
 #: Lattice level of the field check (the warper's default).
@@ -277,15 +277,18 @@ class FoldGuard:
         A = S if anchor is None else anchor
         w = np.ones(len(P))
         free = np.ones(len(P), bool) if movable is None else np.asarray(movable, bool)
+        # Rows not marked movable still give way, but slowly: only where the movable ones
+        # near a fold cannot undo it (a torn eye is worse than a slightly shifted one).
+        give = np.where(free, 0.5, 0.8)
         c = P.mean(axis=0)
         within = c + FACE_SHRINK * (P - c)
         det, at = field_min_det(S, P, self.size, within=within, where=True)
         for _ in range(LOCAL_STEPS):
-            if det >= self.dense_min or at is None or not free.any():
+            if det >= self.dense_min or at is None:
                 break
-            d = np.where(free, np.linalg.norm(P - np.asarray(at), axis=1), np.inf)
-            near = np.argsort(d)[:3]
-            w[near] *= 0.5
+            d = np.linalg.norm(P - np.asarray(at), axis=1)
+            near = np.argsort(d)[:4]
+            w[near] *= give[near]
             det, at = field_min_det(S, A + w[:, None] * (P - A), self.size, within=within,
                                     where=True)  # fmt: skip
         return w, det

@@ -162,7 +162,9 @@ class MakeupMode:
         ok = clip.has_face()
         mats = np.tile(np.eye(2, 3), (clip.n_frames, 1, 1))
         for t in np.flatnonzero(ok):
-            mats[t] = pose.fit_similarity(T[pose.STABLE68], clip.points[t][pose.STABLE68])
+            # An affine, not a similarity: it takes up most of a turned head's foreshortening,
+            # so the non-rigid rest the warp must do (and could fold on) stays small.
+            mats[t] = pose.fit_affine(T[pose.STABLE68], clip.points[t][pose.STABLE68])
         self.align = smooth_transforms(mats, ok)
 
     def targets(self, t: int, Q: np.ndarray) -> np.ndarray:
