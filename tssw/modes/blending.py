@@ -103,15 +103,57 @@ def from_lab(lab: np.ndarray) -> np.ndarray:
     return np.clip(bgr * 255.0 + 0.5, 0, 255).astype(np.uint8)
 
 
-def decompose(lab: np.ndarray, radius: int, eps: float = 100.0):
+def decompose(lab: np.ndarray, radius: int, eps: float = 100.0, fast: bool = False):
     """Split float Lab (H, W, 3) into (structure L, detail L, colour ab (H, W, 2)).
 
     ``radius`` of the guided filter is in pixels (scale it with the face); ``eps`` is in
     L units squared: edges with a contrast well above sqrt(eps) stay in the structure.
+    ``fast``: the fast guided filter (He and Sun 2015): the filter's linear coefficients
+    are computed at half size and upsampled, then applied to the full-size L (the
+    structure keeps full-size edges; 3-4x cheaper for face-sized radii).
     """
     L = np.ascontiguousarray(lab[..., 0])
-    structure = cv2.ximgproc.guidedFilter(L, L, int(max(radius, 1)), float(eps))
+    r = int(max(radius, 1))
+    if not fast or r < 4:
+        structure = cv2.ximgproc.guidedFilter(L, L, r, float(eps))
+        return structure, L - structure, lab[..., 1:]
+    h, w = L.shape
+    small = cv2.resize(L, (max(w // 2, 1), max(h // 2, 1)), interpolation=cv2.INTER_AREA)
+    k = (r // 2) * 2 + 1
+    mean = cv2.blur(small, (k, k))
+    var = cv2.blur(small * small, (k, k)) - mean * mean
+    a = var / (var + eps)
+    b = mean - a * mean
+    a = cv2.resize(cv2.blur(a, (k, k)), (w, h), interpolation=cv2.INTER_LINEAR)
+    b = cv2.resize(cv2.blur(b, (k, k)), (w, h), interpolation=cv2.INTER_LINEAR)
+    structure = a * L + b
     return structure, L - structure, lab[..., 1:]
+
+
+def lab_membrane(src_lab: np.ndarray, dst_lab: np.ndarray, mask: np.ndarray, work_size=96):
+    """Poisson membrane of float Lab images (H, W, 3) over ``mask`` (uint8), full size.
+
+    ``src_lab + membrane`` is the Poisson blend of ``src`` into ``dst`` inside the mask (its
+    boundary values from ``dst``, its gradients from ``src``). The membrane is harmonic and
+    smooth, so it is solved (``cv2.seamlessClone``) at about ``work_size`` pixels and
+    upsampled: no full-size colour conversion is needed, which is what makes makeup's colour
+    layer cheap at 720p. Zero outside the mask's box.
+    """
+    h, w = mask.shape
+    f = min(1.0, work_size / max(h, w))
+    size = (max(int(w * f), 8), max(int(h * f), 8))
+    s_s = cv2.resize(src_lab, size, interpolation=cv2.INTER_AREA)
+    d_s = cv2.resize(dst_lab, size, interpolation=cv2.INTER_AREA)
+    m_s = cv2.resize(mask, size, interpolation=cv2.INTER_NEAREST)
+    m_s[[0, -1], :] = 0
+    m_s[:, [0, -1]] = 0
+    if not m_s.any():
+        return np.zeros_like(src_lab)
+    s8, d8 = from_lab(s_s), from_lab(d_s)
+    bx, by, bw, bh = cv2.boundingRect(m_s)
+    cloned = cv2.seamlessClone(s8, d8, m_s, (bx + bw // 2, by + bh // 2), cv2.NORMAL_CLONE)
+    membrane = to_lab(cloned) - to_lab(s8)
+    return cv2.resize(membrane, (w, h), interpolation=cv2.INTER_LINEAR)
 
 
 def poisson_blend(src: np.ndarray, dst: np.ndarray, mask: np.ndarray, work_size=160,

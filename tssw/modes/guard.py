@@ -43,7 +43,7 @@ SLIVER = 0.15
 #: Transfer modes: the hull checked is the targets' shrunk by this about its centre.
 FACE_SHRINK = 0.85
 #: Transfer modes: at most this many rounds of letting the points near a fold give way.
-LOCAL_STEPS = 6
+LOCAL_STEPS = 4
 #: Transfer modes: rows that never give way (brows, eyes, lips: where makeup must land).
 FIXED_ROWS = np.arange(17, 27).tolist() + np.arange(36, 68).tolist()
 #: Lattice level of the field check (the warper's default).
@@ -279,7 +279,7 @@ class FoldGuard:
         free = np.ones(len(P), bool) if movable is None else np.asarray(movable, bool)
         # Rows not marked movable still give way, but slowly: only where the movable ones
         # near a fold cannot undo it (a torn eye is worse than a slightly shifted one).
-        give = np.where(free, 0.5, 0.8)
+        give = np.where(free, 0.5, 0.7)
         c = P.mean(axis=0)
         within = c + FACE_SHRINK * (P - c)
         det, at = field_min_det(S, P, self.size, within=within, where=True)

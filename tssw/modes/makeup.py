@@ -202,7 +202,7 @@ class MakeupMode:
         skin = cv2.subtract(face, blending.feature_mask(face.shape, local))
         skin_f = blending.feather(skin, radius)
         lab = blending.to_lab(frame[crop])
-        S, D, ab = blending.decompose(lab, radius)
+        S, D, ab = blending.decompose(lab, radius, fast=self.template is not None)
         out = np.empty_like(lab)
         if self.template is None:
             out[..., 0] = S + (1.0 - self.params.smooth * skin_f) * D
@@ -215,7 +215,7 @@ class MakeupMode:
         # The template's skin mask (its alpha), softened: 0 where it showed no skin.
         m = blending.feather(wt[..., 3], 1.5)[..., None] if wt.shape[2] == 4 else 1.0
         tlab = blending.to_lab(np.ascontiguousarray(wt[..., :3]))
-        _, Dt, ab_t = blending.decompose(tlab, radius)
+        _, Dt, ab_t = blending.decompose(tlab, radius, fast=True)
         m2 = m[..., 0] if np.ndim(m) else m
         out[..., 0] = S + D + p.detail * skin_f * m2 * (Dt - D)
         regions = region_masks(face.shape, local)
@@ -230,10 +230,8 @@ class MakeupMode:
         colour_mask = cv2.erode(face, np.ones((3, 3), np.uint8))
         m = m * open_part[..., None]
         mixed = np.dstack([lab[..., 0], ab + m * (ab_t - ab)])
-        pois = blending.to_lab(
-            blending.poisson_blend(blending.from_lab(mixed), frame[crop], colour_mask, work_size=96)
-        )
-        delta = pois[..., 1:] - ab
+        membrane = blending.lab_membrane(mixed, lab, colour_mask)
+        delta = mixed[..., 1:] + membrane[..., 1:] - ab
         # Plain skin: a bounded share of the tone; the regions: their own weights.
         size = np.linalg.norm(delta, axis=2, keepdims=True)
         bounded = delta * np.minimum(1.0, SKIN_SHIFT_MAX / np.maximum(size, 1e-6))
