@@ -193,3 +193,15 @@ def test_beauty_takes_the_sliders_on_top_of_its_target():
     d = both.targets(1, Q) - plain.targets(1, Q)
     assert d[8, 1] > 1.0  # the chin lower than beauty alone puts it
     assert np.abs(d[36:48]).max() < 1e-9  # the eyes where beauty put them
+
+
+def test_cli_makeup_options_reach_the_mode():
+    from tssw.cli import build_parser
+    from tssw.cli.render import mode_params
+
+    args = build_parser().parse_args(
+        ["render", "in.mp4", "-o", "o.mp4", "--mode", "makeup", "--skin-tone", "0.1",
+         "--lip-colour", "0.5", "--template-face", "1"]
+    )  # fmt: skip
+    p = mode_params(args)
+    assert (p["skin_tone"], p["lips"], p["template_face"], p["cheeks"]) == (0.1, 0.5, 1, 0.8)

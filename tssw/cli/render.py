@@ -39,6 +39,17 @@ def register(subparsers) -> None:
     p.add_argument("--detail", type=float, default=0.8, help="makeup detail weight [0, 1]")
     p.add_argument("--colour", type=float, default=0.6, help="makeup colour weight [0, 1]")
     p.add_argument("--smooth", type=float, default=0.7, help="skin smoothing [0, 1]")
+    p.add_argument(
+        "--skin-tone",
+        type=float,
+        default=0.3,
+        help="makeup: share of the template's skin tone on plain skin [0, 1] (0.3)",
+    )
+    p.add_argument("--lip-colour", type=float, default=1.0, help="makeup: lips weight [0, 1]")
+    p.add_argument("--eye-shadow", type=float, default=1.0, help="makeup: lids weight [0, 1]")
+    p.add_argument("--cheeks", type=float, default=0.8, help="makeup: cheeks weight [0, 1]")
+    p.add_argument("--template-face", type=int,
+                   help="makeup: which face of the template photo, 0 = the largest")  # fmt: skip
     p.add_argument("--source", help="replacement: the clip whose face is used")
     p.add_argument("--offset", type=int, help="replacement: fixed source offset (no DTW)")
     p.add_argument("--alpha", type=float, default=0.8, help="TSSW smoothness (0.8)")
@@ -73,7 +84,9 @@ def mode_params(args) -> dict:
         return shape_values(args)
     if args.mode == "makeup":
         return {"template": args.template, "detail": args.detail, "colour": args.colour,
-                "smooth": args.smooth}  # fmt: skip
+                "smooth": args.smooth, "skin_tone": args.skin_tone, "lips": args.lip_colour,
+                "eye_shadow": args.eye_shadow, "cheeks": args.cheeks,
+                "template_face": args.template_face}  # fmt: skip
     if not args.source:
         raise ValueError("--mode replacement needs --source VIDEO")
     return {"source": args.source, "offset": args.offset}
@@ -119,6 +132,11 @@ def run(args) -> int:
     if tr:
         print(f"face track: {tr['detected']} frames detected, {tr['bridged']} bridged, "
               f"{tr['faded']} faded, {tr['lost']} without a face")  # fmt: skip
+    for key in ("template_notes",):
+        for note in stats.get(key) or ():
+            print(f"template: {note}")
     if stats.get("guard_note"):
         print(f"fold guard: {stats['guard_note']}")
+    if stats.get("retime_note"):
+        print(stats["retime_note"])
     return 0
