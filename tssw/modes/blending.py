@@ -51,7 +51,11 @@ def face_mask(shape_hw, points68, forehead=None, shrink: float = 0.0) -> np.ndar
     if shrink > 0:
         width = np.ptp(np.asarray(points68)[pose.JAW, 0])
         r = max(int(round(shrink * width)), 1)
-        mask = cv2.erode(mask, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1,) * 2))
+        box = box_of(mask, pad=r + 1)
+        if box is not None:  # erode only the face's box (a full 720p frame cost 7 ms)
+            x0, y0, x1, y1 = box
+            k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1,) * 2)
+            mask[y0:y1, x0:x1] = cv2.erode(mask[y0:y1, x0:x1], k)
     return mask
 
 

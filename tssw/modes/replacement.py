@@ -14,8 +14,8 @@
    exponential moving average, ``tone_smoothing``) so the tone does not flicker; then
    Poisson blending with a feathered edge (``feather`` x face width).
 
-The source frame is resampled twice (the affine alignment, Lanczos, then the warper's
-bicubic remap): one bicubic remap from the source frame would need the warper's field in
+The source frame is resampled twice (the affine alignment of the face's neighbourhood,
+bicubic, then the warper's bicubic remap): one bicubic remap from the source frame would need the warper's field in
 ``composite``, which the pipeline does not hand over (see the branch report).
 ``report()`` gives the retiming (mean source-minus-target offset and its range).
 """
@@ -184,12 +184,25 @@ class ReplacementMode:
         src = self._source_frame(int(self.map[t]))
         if self.mirrored:
             src = cv2.flip(src, 1)
-        # Lanczos for the alignment: the warper's bicubic remap follows, so this first
-        # resampling must lose as little sharpness as it can.
-        aligned = cv2.warpAffine(
-            src, self.align[t], (W, H), flags=cv2.INTER_LANCZOS4, borderMode=cv2.BORDER_REPLICATE
-        )
-        return aligned, self._warp_source_points(t)
+        # Only the face's neighbourhood is aligned (bicubic; the whole 720p frame in
+        # Lanczos cost 280 ms); the rest is the target frame, which the warp never shows.
+        S = self._warp_source_points(t)
+        Q = self.clip.control_points(t)
+        pts = np.vstack([S, Q])
+        pts = pts[np.isfinite(pts).all(axis=1)]
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        pad = 0.5 * (hi - lo).max()
+        x0, y0 = np.maximum(np.floor(lo - pad), 0).astype(int)
+        x1, y1 = np.minimum(np.ceil(hi + pad), (W, H)).astype(int)
+        aligned = frame.copy()
+        if x1 > x0 and y1 > y0:
+            A = self.align[t].copy()
+            A[:, 2] -= (x0, y0)
+            aligned[y0:y1, x0:x1] = cv2.warpAffine(
+                src, A, (int(x1 - x0), int(y1 - y0)), flags=cv2.INTER_CUBIC,
+                borderMode=cv2.BORDER_REPLICATE,
+            )  # fmt: skip
+        return aligned, S
 
     def seam_mask(self, shape_hw, Q: np.ndarray) -> np.ndarray:
         """uint8 (H, W) mask of the pasted face: the outline shrunk by ``inset``, the
@@ -230,7 +243,7 @@ class ReplacementMode:
         src[crop] = blending.from_lab(lab_s.astype(np.float32))
         width = np.ptp(Q68[pose.JAW, 0])
         edge = max(self.params.feather * width, 1.5)
-        return blending.poisson_blend(src, frame, mask, work_size=200, feather_px=edge)
+        return blending.poisson_blend(src, frame, mask, work_size=128, feather_px=edge)
 
     def retiming(self) -> dict:
         """How the source was retimed: source-minus-target frame offsets over face frames."""
