@@ -8,7 +8,10 @@ writer), opened in the real window, analysed, then:
 - slider-to-preview latency: alpha is changed, the time until the first preview stage and
   until the full warm-up preview reach the GUI thread;
 - scrub latency: random frames are requested, the time until each is shown;
-- the longest GUI-thread stall, from a 5 ms QTimer watchdog running throughout.
+- the longest GUI-thread stall, from a 5 ms QTimer watchdog running throughout;
+- window-size sweep: the window is resized in 25 px steps (widths 900-1900, heights
+  600-1050) and the viewer's resize events are counted per size (a fit that toggles its own
+  scrollbars shows as thousands; target: at most 3 per size).
 
 Targets (issue 5): preview within 50 ms at 720p, scrub within 50 ms, stall < 100 ms.
 """
@@ -71,6 +74,16 @@ def wait(app, cond, timeout: float) -> bool:
             return True
         time.sleep(0.001)
     return False
+
+
+def window_size_sweep(app, win) -> tuple[int, int]:
+    """Resize ``win`` in 25 px steps; (most viewer resize events for one size, sizes)."""
+    from app.views.resize_sweep import sweep
+
+    sizes = [(w, h) for w in range(900, 1901, 25) for h in (600, 720, 950, 1050)]
+    sizes += [(w, h) for h in range(600, 1051, 25) for w in (1280, 1500)]
+    counts = sweep(app, win, win.viewer.viewport(), sizes, settle_s=0.01)
+    return max(c for _, _, c in counts), len(sizes)
 
 
 def main(argv=None) -> int:
@@ -138,6 +151,7 @@ def main(argv=None) -> int:
         wait(app, lambda t=t: shown.get("t") == t, 10)
         scrub.append(1e3 * (time.perf_counter() - t0))
     stall = dog.worst
+    sweep_worst, sweep_sizes = window_size_sweep(app, win)
     t0 = time.perf_counter()
     win.close()
     close_ms = 1e3 * (time.perf_counter() - t0)
@@ -154,6 +168,7 @@ def main(argv=None) -> int:
         "open_ms": open_ms,
         "longest_gui_stall_during_open_ms": 1e3 * stall_opening,
         "detector_load_at_startup_ms": load_ms,
+        "window_sweep_max_viewer_resizes": sweep_worst,
     }
     print("TSSW Studio responsiveness at 720p (2 shared cores; medians)")
     print(f"  slider -> first preview  {figures['slider_first_preview_ms_median']:7.1f} ms "
@@ -169,6 +184,8 @@ def main(argv=None) -> int:
     print(f"  opening the clip         {open_ms:7.1f} ms on a worker "
           f"(longest GUI stall meanwhile {1e3 * stall_opening:.1f} ms)")  # fmt: skip
     print(f"  detector load            {load_ms:7.1f} ms once at startup, before the window shows")
+    print(f"  window-size sweep        {sweep_worst:7d} viewer resizes at worst over "
+          f"{sweep_sizes} sizes (target <= 3)")  # fmt: skip
     print(f"  closing the window       {close_ms:7.1f} ms (stops the workers)")
     return 0
 

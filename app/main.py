@@ -17,7 +17,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Start the editor; with no argument it opens the bundled sample clip."""
+    """Start the editor. An unsaved session left by a crash is offered back first; when the
+    user recovers it, nothing else opens. Otherwise the argument (default: the bundled
+    sample clip) opens."""
     args = parse_args(sys.argv[1:] if argv is None else argv)
     from PySide6.QtWidgets import QApplication
 
@@ -28,8 +30,7 @@ def main(argv: list[str] | None = None) -> int:
     app.setApplicationName("TSSW Studio")
     window = MainWindow(allow_gl=not args.no_gl)
     window.show()
-    window.offer_recovery()
-    if window.project.info is None:
+    if not window.offer_recovery():
         window.open_path(args.path or str(SAMPLE))
     return app.exec()
 

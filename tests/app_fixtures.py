@@ -125,3 +125,75 @@ def _fresh(win, spec) -> bool:
 
 def changed_pixels(a: np.ndarray, b: np.ndarray) -> int:
     return int(np.count_nonzero(np.any(a != b, axis=2)))
+
+
+class UserAnswers:
+    """The answers a user gives to the editor's message boxes, and what was asked.
+
+    ``answers`` maps a word of the box's title (e.g. "Recover", "Unsaved") to the button
+    clicked; boxes with no matching entry get their default button. ``asked`` records
+    ``(kind, title, text)`` of every box shown.
+    """
+
+    def __init__(self) -> None:
+        self.answers: dict[str, object] = {}
+        self.asked: list[tuple[str, str, str]] = []
+
+    def box(self, kind):
+        from PySide6.QtWidgets import QMessageBox
+
+        def show(parent, title, text, buttons=None, default=None, *a, **k):
+            self.asked.append((kind, str(title), str(text)))
+            for word, answer in self.answers.items():
+                if word.lower() in str(title).lower():
+                    return answer
+            if default not in (None, QMessageBox.StandardButton.NoButton):
+                return default
+            return QMessageBox.StandardButton.Ok
+
+        return show
+
+
+@pytest.fixture
+def as_user(qapp, tmp_path, monkeypatch, no_dangling_threads):
+    """Start the editor through ``app.main.main`` as a user does (same argument parsing,
+    recovery offer and first open), with the user's data and settings folders in
+    ``tmp_path`` and message boxes answered from ``answers``. ``QApplication.exec`` returns
+    at once so the test's own event loop drives the editor.
+
+    Yields ``(start, answers)``: ``start(argv)`` returns the new main window.
+    """
+    from PySide6.QtCore import QSettings, QStandardPaths
+    from PySide6.QtWidgets import QApplication, QMessageBox
+
+    import app.main
+    from app.window import MainWindow
+
+    for var, sub in (("XDG_DATA_HOME", "data"), ("XDG_CONFIG_HOME", "config")):
+        (tmp_path / sub).mkdir(exist_ok=True)
+        monkeypatch.setenv(var, str(tmp_path / sub))
+    QStandardPaths.setTestModeEnabled(False)
+    QSettings.setPath(QSettings.Format.IniFormat, QSettings.Scope.UserScope,
+                      str(tmp_path / "config"))  # fmt: skip
+    answers = UserAnswers()
+    for kind in ("question", "warning", "information", "critical"):
+        monkeypatch.setattr(QMessageBox, kind, answers.box(kind))
+    monkeypatch.setattr(QApplication, "exec", lambda *a: 0)
+    started: list = []
+
+    def start(argv=()):
+        before = {id(w) for w in QApplication.topLevelWidgets()}
+        assert app.main.main(list(argv)) == 0
+        new = [w for w in QApplication.topLevelWidgets()
+               if isinstance(w, MainWindow) and id(w) not in before]  # fmt: skip
+        assert len(new) == 1
+        started.append(new[0])
+        return new[0]
+
+    yield start, answers
+    for win in started:
+        if win.isVisible():
+            answers.answers.setdefault("Unsaved", QMessageBox.StandardButton.Discard)
+            win.close()
+        win.deleteLater()
+    QStandardPaths.setTestModeEnabled(True)

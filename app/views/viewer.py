@@ -89,6 +89,13 @@ class FrameViewer(QGraphicsView):
         self._size = (0, 0)
         self._split_x = 0.0
         self._fit_pending = True
+        # Fit mode (the default; Ctrl+0) has no scrollbars: with scrollbars "as needed" a
+        # fit could make them appear, which shrinks the viewport, which re-fits, which hides
+        # them again, forever (14,000 resize events in 2 s at the default window size).
+        # Zooming leaves fit mode and brings the scrollbars back for panning.
+        self.fitting = True
+        self._fitted_size = None
+        self._scrollbars(False)
 
         scene = self.scene()
         self.base = QGraphicsPixmapItem()  # original (or MBA when comparing)
@@ -149,13 +156,28 @@ class FrameViewer(QGraphicsView):
         self.divider.setVisible(self.view == "split")
 
     # ---- zoom and pan ------------------------------------------------------------------
+    def _scrollbars(self, on: bool) -> None:
+        policy = (
+            Qt.ScrollBarPolicy.ScrollBarAsNeeded if on else Qt.ScrollBarPolicy.ScrollBarAlwaysOff
+        )
+        self.setHorizontalScrollBarPolicy(policy)
+        self.setVerticalScrollBarPolicy(policy)
+
     def fit(self) -> None:
+        """Show the whole frame (and stay fitted when the viewer is resized)."""
+        if not self.fitting:
+            self.fitting = True
+            self._scrollbars(False)
         h, w = self._size
         if w:
             self.fitInView(QRectF(0, 0, w, h), Qt.AspectRatioMode.KeepAspectRatio)
             self._fit_pending = False
+            self._fitted_size = (self.viewport().size(), self._size)
 
     def zoom(self, factor: float) -> None:
+        if self.fitting:
+            self.fitting = False
+            self._scrollbars(True)
         self.scale(factor, factor)
 
     def wheelEvent(self, event) -> None:  # noqa: N802
@@ -168,7 +190,10 @@ class FrameViewer(QGraphicsView):
 
     def resizeEvent(self, event) -> None:  # noqa: N802
         super().resizeEvent(event)
-        self.fit()
+        # Re-fit only in fit mode and only for a size not fitted yet: never from a resize
+        # the fit itself caused.
+        if self.fitting and self._fitted_size != (self.viewport().size(), self._size):
+            self.fit()
 
     def mousePressEvent(self, event) -> None:  # noqa: N802
         if self.forehead_mode and event.button() == Qt.MouseButton.LeftButton:
