@@ -94,7 +94,7 @@ def test_shape_panel_sliders_edit_the_preview_and_reset(qtbot, window):  # noqa:
     win = window
     open_sample(qtbot, win)
     win.project.set_frame(30)
-    from app.project import MODES
+    from app.project.model import MODES
 
     win.mode_panel.buttons.button(MODES.index("shape")).click()
     assert win.project.mode == "shape"
