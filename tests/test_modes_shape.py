@@ -205,3 +205,18 @@ def test_cli_makeup_options_reach_the_mode():
     )  # fmt: skip
     p = mode_params(args)
     assert (p["skin_tone"], p["lips"], p["template_face"], p["cheeks"]) == (0.1, 0.5, 1, 0.8)
+
+
+def test_expression_at_its_extreme_never_folds():
+    # c = 3 on a mouth opening wide while the head turns: unguarded, the field folds.
+    from tests._faces import mean_face, open_mouth, place
+
+    neutral = place(mean_face(), 60, 0, (320, 180))
+    frames = [place(open_mouth(mean_face(), 0.05 + 0.1 * t), 60, -10 + 5 * t, (320, 180))
+              for t in range(5)]  # fmt: skip
+    clip = _clip([neutral, *frames])
+    mode = make_mode("expression", c=3.0, neutral=0)
+    mode.prepare(clip)
+    P = [mode.targets(t, clip.control_points(t)) for t in range(clip.n_frames)]
+    assert _min_det_over_clip(clip, P) > guard.MIN_DET
+    assert mode.report()["guard_limited"] >= 3

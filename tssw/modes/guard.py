@@ -36,7 +36,7 @@ from tssw.region import face_region
 MIN_DET = 0.2
 #: Triangle area ratio bounds (check 1) and the MBA field's bound (check 2).
 TRI_MIN = 0.1
-DENSE_MIN = 0.3
+DENSE_MIN = 0.35
 #: Triangles of quality (4 sqrt(3) area / sum of squared edges, 1 for equilateral) below
 #: this are left out of the triangle check.
 SLIVER = 0.15
