@@ -178,6 +178,11 @@ def field_min_det(
     if not inside[: len(P)].any():
         return none
     x0, y0, x1, y1 = region.roi
+    if within is not None:  # only the polygon's box is sampled
+        wl = np.floor(np.asarray(within).min(axis=0) - step).astype(int)
+        wh = np.ceil(np.asarray(within).max(axis=0) + step).astype(int)
+        x0, y0 = max(x0, wl[0]), max(y0, wl[1])
+        x1, y1 = min(x1, wh[0]), min(y1, wh[1])
     xs = np.arange(x0, x1 - 1, step, dtype=float)
     ys = np.arange(y0, y1 - 1, step, dtype=float)
     if len(xs) < 2 or len(ys) < 2:
