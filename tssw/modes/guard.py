@@ -44,8 +44,10 @@ SLIVER = 0.15
 FACE_SHRINK = 0.85
 #: Transfer modes: at most this many rounds of letting the points near a fold give way.
 LOCAL_STEPS = 4
-#: Transfer modes: rows that never give way (brows, eyes, lips: where makeup must land).
-FIXED_ROWS = np.arange(17, 27).tolist() + np.arange(36, 68).tolist()
+#: Transfer modes: rows that give way last (brows, eye corners, lips: where makeup must
+#: land). The eyelids are not among them: a template's eye more open than the frame's is the
+#: commonest fold, and the eye itself is never transferred.
+FIXED_ROWS = np.arange(17, 27).tolist() + [36, 39, 42, 45] + np.arange(48, 68).tolist()
 #: Lattice level of the field check (the warper's default).
 LEVEL = 6
 
@@ -303,7 +305,7 @@ class FoldGuard:
 
         Geometric modes: ``S + s (P - S)`` with the frame's guard scale ``s``. Transfer
         modes (``face_only``): per-row ``A + w (P - A)`` (:meth:`local_scale`; ``anchor`` A
-        defaults to ``S``, ``movable`` (len(P),) bool to all rows but brows, eyes, lips).
+        defaults to ``S``, ``movable`` (len(P),) bool to all rows but ``FIXED_ROWS``).
         """
         from tssw.modes.base import warp_rows
 
