@@ -47,21 +47,45 @@ def _projected(yaw_deg, pitch_deg=0.0, size=(600, 600)):
     X = tpl._MODEL @ (Rx @ Ry).T + (0, 0, 2400.0)
     f = 2.0 * float(max(h, w))
     uv = f * X[:, :2] / X[:, 2:] + (w / 2, h / 2)
-    pts = np.full((68, 2), 300.0)
+    pts = np.tile([w / 2.0, h / 2.0], (68, 1))
     pts[tpl._MODEL_ROWS] = uv
     return pts
 
 
-@pytest.mark.parametrize(("yaw", "pitch"), [(0, 0), (25, 0), (-35, 0), (10, 25), (45, -5)])
-def test_head_pose_recovers_a_projected_turn(yaw, pitch):
-    got_yaw, got_pitch = tpl.head_pose(_projected(yaw, pitch), (600, 600))
-    assert abs(got_yaw - yaw) < 3 and abs(got_pitch - pitch) < 3
+@pytest.mark.parametrize("pitch", [0, 25, -30])
+def test_head_pose_recovers_a_projected_pitch(pitch):
+    _, got = tpl.head_pose(_projected(0, pitch), (600, 600))
+    assert abs(got - pitch) < 3
+
+
+def _turned(points, amount):
+    """The face's image-left half squeezed towards the nose: a head turned to the left."""
+    p = np.asarray(points, dtype=np.float64).copy()
+    nose_x = p[27:31, 0].mean()
+    left = p[:, 0] < nose_x
+    p[left, 0] = nose_x - (1 - amount) * (nose_x - p[left, 0])
+    return p
+
+
+def test_yaw_reads_frontal_faces_as_frontal_and_turned_ones_as_turned():
+    from tssw.landmarks.layout import mean_shape68, mirror68
+
+    frontal = mean_shape68() * 200 + 300
+    assert abs(tpl.head_pose(frontal, (600, 600))[0]) < 1
+    f0 = sample_frames(1)[0]
+    real = DlibDetector().detect(f0)[0].points  # the bundled GRID speaker, near frontal
+    assert abs(tpl.head_pose(real, f0.shape[:2])[0]) < 12
+    yaw, _ = tpl.head_pose(_turned(frontal, 0.7), (600, 600))
+    assert yaw < -25  # squeezed left half: looking towards the image's left
+    back, _ = tpl.head_pose(mirror68(_turned(frontal, 0.7), 600), (600, 600))
+    assert back == pytest.approx(-yaw, abs=0.5)
 
 
 def test_a_face_turned_beyond_40_degrees_is_refused():
-    img, _ = lfpw_face()
-    with pytest.raises(LandmarkError, match="turned about 5[0-9] degrees.*within 40"):
-        tpl.prepare_template(img, [_Face(_projected(55, 0, img.shape[:2]))], name="side.png")
+    img, pts = lfpw_face()
+    # The far cheek's points beyond the nose tip: a profile.
+    with pytest.raises(LandmarkError, match="turned about 50 degrees.*within 40"):
+        tpl.prepare_template(img, [_Face(_turned(pts, 1.2))], name="side.png")
     with pytest.raises(LandmarkError, match="tilted"):
         tpl.prepare_template(img, [_Face(_projected(0, 50, img.shape[:2]))])
 

@@ -108,9 +108,14 @@ def run(args) -> int:
 
         return update
 
+    from tssw.modes import make_mode
+
+    # Built here (render would build the same) so its report (template check, fold guard,
+    # retiming) can be printed with the render's stats.
+    mode = make_mode(args.mode, **mode_params(args))
     try:
         stats = render(
-            args.input, args.output, args.mode, mode_params(args),
+            args.input, args.output, mode, None,
             landmarks=args.landmarks, method=args.method, alpha=args.alpha, beta=args.beta,
             frame_range=args.frame_range, progress=bar("render"),
             landmark_progress=bar("landmarks"), cancel=cancel, crf=args.crf,
@@ -124,6 +129,7 @@ def run(args) -> int:
     finally:
         for b in bars.values():
             b.close()
+    stats = {**getattr(mode, "report", dict)(), **stats}
     for text in stats.get("warnings", ()):
         print(f"tssw render: warning: {text}", file=sys.stderr)
     print(f"wrote {args.output}: {stats['frames']} frames ({stats['faces']} with a face) "

@@ -27,6 +27,8 @@ from tssw.landmarks.layout import mirror68
 
 MIRROR_DEG = 20.0
 REFUSE_DEG = 40.0
+YAW_GAIN = 1.1
+PROFILE_DEG = 50.0
 
 # A generic face (mm, x right, y down, z away from the camera): nose tip, chin, the outer
 # eye corners and the mouth corners (iBUG 30, 8, 36, 45, 48, 54).
@@ -62,12 +64,28 @@ def head_pose(points68: np.ndarray, size_hw) -> tuple[float, float]:
     """(yaw, pitch) in degrees of a face from its (68, 2) landmarks in an image (h, w).
 
     Yaw is positive when the face looks towards the image's right; pitch positive when it
-    looks down. A rough estimate (a generic face, a focal length of twice the photo's
-    larger side, the optical axis through the face):
-    good to about 5 to 10 degrees, enough to tell a frontal from a turned photo.
+    looks down. Yaw comes from the face's left-right asymmetry: ``r = (d_right - d_left) /
+    (d_right + d_left)`` with ``d`` the nose tip's distances to the three jaw points below
+    each ear (0 for a frontal face, towards +-1 in profile), ``yaw = -YAW_GAIN *
+    asin(r)``; ``YAW_GAIN`` 1.1 matches a generic 3D face fitted by ``cv2.solvePnP`` on
+    clearly turned photos (LFPW, 300-W: 26 to 39 degrees) while a generic-model PnP reads
+    frontal GRID speakers as 26 to 30 degrees, so it only gives the pitch. A nose tip
+    outside the outline on its side reads as a profile (``PROFILE_DEG``). Good to about 5
+    to 10 degrees: enough to tell a frontal from a turned photo.
     """
+    p = np.asarray(points68, dtype=np.float64)
+    left = np.linalg.norm(p[30] - p[[1, 2, 3]], axis=1).sum()
+    right = np.linalg.norm(p[30] - p[[15, 14, 13]], axis=1).sum()
+    r = (right - left) / max(right + left, 1e-9)
+    yaw = -YAW_GAIN * np.degrees(np.arcsin(np.clip(r, -1.0, 1.0)))
+    # Past about 45 degrees the nose tip leaves the face's outline on the side it turns to
+    # (the far cheek's points then lie inside it): a profile, whatever the ratio says.
+    if p[30, 0] < p[[1, 2, 3], 0].mean():
+        yaw = min(yaw, -PROFILE_DEG)
+    elif p[30, 0] > p[[13, 14, 15], 0].mean():
+        yaw = max(yaw, PROFILE_DEG)
     h, w = size_hw
-    img = np.asarray(points68, dtype=np.float64)[_MODEL_ROWS]
+    img = p[_MODEL_ROWS]
     # The optical axis through the face, a normal lens: where the face sits in the photo
     # (or a wide canvas around it) does not read as a turn.
     f = 2.0 * float(max(h, w))
@@ -79,7 +97,6 @@ def head_pose(points68: np.ndarray, size_hw) -> tuple[float, float]:
     R, _ = cv2.Rodrigues(rvec)
     # The face's forward direction (towards the camera, -z in the model) in camera axes.
     fwd = R @ np.array([0.0, 0.0, -1.0])
-    yaw = np.degrees(np.arctan2(fwd[0], -fwd[2]))
     pitch = np.degrees(np.arctan2(fwd[1], -fwd[2]))
     return float(yaw), float(pitch)
 
