@@ -166,7 +166,10 @@ def test_extreme_slider_values_never_fold(seed):
 
 def test_cli_options_reach_the_mode():
     from tssw.cli import build_parser
-    from tssw.cli.render import mode_params
+    from tssw.cli._look import look_from_args
+
+    def mode_params(args):
+        return look_from_args(args).render_kwargs()["params"]
 
     args = build_parser().parse_args(
         ["render", "in.mp4", "-o", "out.mp4", "--mode", "shape", "--eyes", "0.2", "--jaw",
@@ -197,14 +200,15 @@ def test_beauty_takes_the_sliders_on_top_of_its_target():
 
 def test_cli_makeup_options_reach_the_mode():
     from tssw.cli import build_parser
-    from tssw.cli.render import mode_params
+    from tssw.cli._look import look_from_args
 
     args = build_parser().parse_args(
         ["render", "in.mp4", "-o", "o.mp4", "--mode", "makeup", "--skin-tone", "0.1",
          "--lip-colour", "0.5", "--template-face", "1"]
     )  # fmt: skip
-    p = mode_params(args)
-    assert (p["skin_tone"], p["lips"], p["template_face"], p["cheeks"]) == (0.1, 0.5, 1, 0.8)
+    p = look_from_args(args).render_kwargs()["params"]
+    assert (p["skin_tone"], p["lips"], p["template_face"]) == (0.1, 0.5, 1)
+    assert "cheeks" not in p  # left out: the mode's default
 
 
 def test_expression_at_its_extreme_never_folds():

@@ -5,12 +5,9 @@ from __future__ import annotations
 import sys
 import threading
 
+from tssw.cli._look import add_look_arguments, look_from_args
 from tssw.cli._progress import ProgressBar
 from tssw.errors import Cancelled
-from tssw.modes import MODE_NAMES
-from tssw.modes.shape import CONTROLS
-from tssw.pipeline import DEFAULT_METHOD, METHODS
-from tssw.warp import DEFAULT_BETA
 
 
 def register(subparsers) -> None:
@@ -23,73 +20,11 @@ def register(subparsers) -> None:
     p.add_argument("input", help="input video, image, folder of images or pattern")
     p.add_argument("-o", "--output", required=True, help="output .mp4 (folder is created)")
     p.add_argument("-y", "--overwrite", action="store_true", help="replace the output if it exists")
-    p.add_argument("--mode", required=True, choices=MODE_NAMES)
-    p.add_argument("--c", type=float, default=1.3, help="expression factor in (0, 3] (1.3)")
-    p.add_argument("--neutral", type=int, help="neutral frame (expression, beauty)")
-    p.add_argument("--strength", type=float, default=1.0, help="beauty strength in [0, 1]")
-    p.add_argument("--sex", choices=("F", "M", "any"), default="F", help="beauty subset")
-    p.add_argument("--training-set", help="beauty: own shapes .npz (shapes, scores)")
-    shape = p.add_argument_group(
-        "shape controls (--mode shape, or on top of beauty): each in [-1, 1], 0 = unchanged"
-    )
-    for name, label, plus in CONTROLS:
-        shape.add_argument(f"--{name.replace('_', '-')}", dest=f"shape_{name}", type=float,
-                           default=0.0, metavar="V", help=f"{label} (+1: {plus})")  # fmt: skip
-    p.add_argument("--template", help="makeup template photo (omit: skin smoothing only)")
-    p.add_argument("--detail", type=float, default=0.8, help="makeup detail weight [0, 1]")
-    p.add_argument("--colour", type=float, default=0.6, help="makeup colour weight [0, 1]")
-    p.add_argument("--smooth", type=float, default=0.7, help="skin smoothing [0, 1]")
-    p.add_argument(
-        "--skin-tone",
-        type=float,
-        default=0.3,
-        help="makeup: share of the template's skin tone on plain skin [0, 1] (0.3)",
-    )
-    p.add_argument("--lip-colour", type=float, default=1.0, help="makeup: lips weight [0, 1]")
-    p.add_argument("--eye-shadow", type=float, default=1.0, help="makeup: lids weight [0, 1]")
-    p.add_argument("--cheeks", type=float, default=0.8, help="makeup: cheeks weight [0, 1]")
-    p.add_argument("--template-face", type=int,
-                   help="makeup: which face of the template photo, 0 = the largest")  # fmt: skip
-    p.add_argument("--source", help="replacement: the clip whose face is used")
-    p.add_argument("--offset", type=int, help="replacement: fixed source offset (no DTW)")
-    p.add_argument("--alpha", type=float, default=0.8, help="TSSW smoothness (0.8)")
-    p.add_argument(
-        "--beta", type=float, default=DEFAULT_BETA, help=f"TSSW feature weight ({DEFAULT_BETA:g})"
-    )
-    p.add_argument(
-        "--method", choices=list(METHODS), default=DEFAULT_METHOD, metavar="METHOD",
-        help="how frames are warped (default %(default)s): "
-        + "; ".join(f"{k}: {v}" for k, v in METHODS.items()),
-    )  # fmt: skip
+    add_look_arguments(p)  # --preset, --mode and the mode and warper options
     p.add_argument("--landmarks", help="landmarks JSON of the input (default: track, cached)")
     p.add_argument("--range", dest="frame_range", help="frames A:B (end exclusive)")
     p.add_argument("--crf", type=int, default=18, help="x264 quality (18)")
     p.set_defaults(func=run)
-
-
-def shape_values(args) -> dict:
-    """The shape controls given on the command line (non-zero ones), name -> value."""
-    values = {name: getattr(args, f"shape_{name}", 0.0) for name, _, _ in CONTROLS}
-    return {k: v for k, v in values.items() if v}
-
-
-def mode_params(args) -> dict:
-    """The keyword parameters of the chosen mode from the parsed arguments."""
-    if args.mode == "expression":
-        return {"c": args.c, "neutral": args.neutral}
-    if args.mode == "beauty":
-        return {"strength": args.strength, "sex": args.sex, "neutral": args.neutral,
-                "training_set": args.training_set, "shape": shape_values(args) or None}  # fmt: skip
-    if args.mode == "shape":
-        return shape_values(args)
-    if args.mode == "makeup":
-        return {"template": args.template, "detail": args.detail, "colour": args.colour,
-                "smooth": args.smooth, "skin_tone": args.skin_tone, "lips": args.lip_colour,
-                "eye_shadow": args.eye_shadow, "cheeks": args.cheeks,
-                "template_face": args.template_face}  # fmt: skip
-    if not args.source:
-        raise ValueError("--mode replacement needs --source VIDEO")
-    return {"source": args.source, "offset": args.offset}
 
 
 def run(args) -> int:
@@ -110,14 +45,14 @@ def run(args) -> int:
 
     from tssw.modes import make_mode
 
+    look = look_from_args(args).render_kwargs()
     # Built here (render would build the same) so its report (template check, fold guard,
     # retiming) can be printed with the render's stats.
-    mode = make_mode(args.mode, **mode_params(args))
+    mode = make_mode(look.pop("mode"), **look.pop("params"))
     try:
         stats = render(
             args.input, args.output, mode, None,
-            landmarks=args.landmarks, method=args.method, alpha=args.alpha, beta=args.beta,
-            frame_range=args.frame_range, progress=bar("render"),
+            landmarks=args.landmarks, frame_range=args.frame_range, **look, progress=bar("render"),
             landmark_progress=bar("landmarks"), cancel=cancel, crf=args.crf,
             overwrite=args.overwrite,
         )  # fmt: skip
@@ -138,9 +73,8 @@ def run(args) -> int:
     if tr:
         print(f"face track: {tr['detected']} frames detected, {tr['bridged']} bridged, "
               f"{tr['faded']} faded, {tr['lost']} without a face")  # fmt: skip
-    for key in ("template_notes",):
-        for note in stats.get(key) or ():
-            print(f"template: {note}")
+    for note in stats.get("template_notes") or ():
+        print(f"template: {note}")
     if stats.get("guard_note"):
         print(f"fold guard: {stats['guard_note']}")
     if stats.get("retime_note"):
