@@ -13,7 +13,7 @@ from tssw.errors import Cancelled
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "render",
-        help="edit a clip (expression, beauty, makeup, replacement) and encode it",
+        help="edit a clip (expression, beauty, shape, makeup, replacement) and encode it",
         description="Edit every frame of a clip with one mode and write an H.264 MP4 with "
         "the input's audio. Landmarks are tracked once and cached.",
     )
@@ -43,10 +43,15 @@ def run(args) -> int:
 
         return update
 
+    from tssw.modes import make_mode
+
+    look = look_from_args(args).render_kwargs()
+    # Built here (render would build the same) so its report (template check, fold guard,
+    # retiming) can be printed with the render's stats.
+    mode = make_mode(look.pop("mode"), **look.pop("params"))
     try:
-        look = look_from_args(args).render_kwargs()
         stats = render(
-            args.input, args.output, look.pop("mode"), look.pop("params"),
+            args.input, args.output, mode, None,
             landmarks=args.landmarks, frame_range=args.frame_range, **look, progress=bar("render"),
             landmark_progress=bar("landmarks"), cancel=cancel, crf=args.crf,
             overwrite=args.overwrite,
@@ -59,6 +64,7 @@ def run(args) -> int:
     finally:
         for b in bars.values():
             b.close()
+    stats = {**getattr(mode, "report", dict)(), **stats}
     for text in stats.get("warnings", ()):
         print(f"tssw render: warning: {text}", file=sys.stderr)
     print(f"wrote {args.output}: {stats['frames']} frames ({stats['faces']} with a face) "
@@ -67,4 +73,10 @@ def run(args) -> int:
     if tr:
         print(f"face track: {tr['detected']} frames detected, {tr['bridged']} bridged, "
               f"{tr['faded']} faded, {tr['lost']} without a face")  # fmt: skip
+    for note in stats.get("template_notes") or ():
+        print(f"template: {note}")
+    if stats.get("guard_note"):
+        print(f"fold guard: {stats['guard_note']}")
+    if stats.get("retime_note"):
+        print(stats["retime_note"])
     return 0
