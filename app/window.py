@@ -8,6 +8,7 @@ import os
 import numpy as np
 from PySide6.QtCore import QByteArray, Qt, QTimer
 from PySide6.QtWidgets import (
+    QApplication,
     QDockWidget,
     QLabel,
     QMainWindow,
@@ -30,6 +31,7 @@ from app.views.viewer import FrameViewer
 from app.window_files import IMAGE_EXT, VIDEO_EXT, FileActions
 from app.workers.playback import Playback
 from app.workers.session import Session
+from tssw.errors import TsswError
 
 __all__ = ["IMAGE_EXT", "VIDEO_EXT", "MainWindow"]
 
@@ -49,6 +51,10 @@ def _collect_garbage_on_the_gui_thread() -> None:
         _GUI_THREAD_GC = GarbageCollector(interval=0.5)
 
 
+AUTOSAVE_DELAY_MS = 3000
+DEFAULT_SIZE = (1500, 950)
+
+
 class MainWindow(FileActions, QMainWindow):
     """TSSW Studio's window. ``quiet=True`` collects messages in ``self.messages`` instead
     of showing modal boxes (for tests and scripted runs)."""
@@ -58,7 +64,7 @@ class MainWindow(FileActions, QMainWindow):
         _collect_garbage_on_the_gui_thread()
         self.quiet = quiet
         self.messages: list[tuple[str, str]] = []
-        self.setWindowTitle("TSSW Studio")
+        self.setWindowTitle("TSSW Studio[*]")
         self.setAcceptDrops(True)
         self.session = Session(parent=self)
         self.project = p = self.session.project
@@ -78,9 +84,14 @@ class MainWindow(FileActions, QMainWindow):
         self._status_bar()
         self._wire()
         self._wire_files()
-        self.autosave_timer = QTimer(self, interval=60_000)
-        self.autosave_timer.timeout.connect(lambda: files.autosave(self.project))
-        self.autosave_timer.start()
+        # Each window autosaves to its own locked file, AUTOSAVE_DELAY_MS after the last
+        # change (debounced: a slider drag writes once, when the user lets go).
+        self.autosaver = files.Autosave()
+        self.autosave_timer = QTimer(self, singleShot=True, interval=AUTOSAVE_DELAY_MS)
+        self.autosave_timer.timeout.connect(self.autosave_now)
+        p.changed.connect(self.autosave_timer.start)
+        p.frame_changed.connect(lambda _: p.dirty and self.autosave_timer.start())
+        p.modified_changed.connect(self.setWindowModified)
         self._restore_layout()
         self._refresh_recent()
 
@@ -160,6 +171,11 @@ class MainWindow(FileActions, QMainWindow):
             lambda on: v.set_editable(on, self.viewer.forehead_mode)
         )
         v.set_editable(True, False)
+        v.files_dropped.connect(lambda paths: self.handle_drop(paths[0]))
+        v.notice_clicked.connect(self._notice_clicked)
+        s.input_missing.connect(self._input_missing)
+        self.mode_panel.template_chosen.connect(self.use_template)
+        self.mode_panel.source_chosen.connect(s.use_source)
         v.landmark_dragged.connect(self._landmark_dragged)
         v.forehead_dragged.connect(self._forehead_dragged)
         v.forehead_clicked.connect(self._forehead_clicked)
@@ -175,6 +191,29 @@ class MainWindow(FileActions, QMainWindow):
             self.statusBar().showMessage(f"{title}: {text}", 8000)
         else:
             QMessageBox.warning(self, title, text)
+
+    # ---- a mode that lacks its input ----------------------------------------------------
+    NOTICES = {
+        "makeup": "Makeup needs a template photo.\nDrop a face photo here or click to choose "
+                  "(or tick skin-only smoothing).",
+        "replacement": "Replacement needs a source clip.\nDrop a video of the new face here "
+                       "or click to choose.",
+    }  # fmt: skip
+
+    def _input_missing(self, text: str) -> None:
+        """Unedited frame, no stale figures, and an overlay saying what to give."""
+        mode = self.project.mode
+        self.viewer.set_notice(self.NOTICES.get(mode, text) if text else "")
+        if text:
+            self.surfaces.set_field(None)
+            self.solver_panel.status.setText(f"no edit: {text}")
+            self._overlays()
+
+    def _notice_clicked(self) -> None:
+        if self.project.mode == "makeup":
+            self.mode_panel.choose_template()
+        elif self.project.mode == "replacement":
+            self.mode_panel.choose_source()
 
     # ---- showing frames ----------------------------------------------------------------
     def _show_frame(self, t: int, original, edited) -> None:
@@ -244,7 +283,8 @@ class MainWindow(FileActions, QMainWindow):
 
     def _on_clip(self) -> None:
         info = self.project.info
-        self.setWindowTitle(f"TSSW Studio — {os.path.basename(info.path)}")
+        self.setWindowTitle(f"{os.path.basename(info.path)}[*] — TSSW Studio")
+        self.setWindowModified(self.project.dirty)
         self._frame_label(0)
         self.surfaces.set_field(None)
 
@@ -389,21 +429,64 @@ class MainWindow(FileActions, QMainWindow):
 
     # ---- lifetime ----------------------------------------------------------------------
     def _restore_layout(self) -> None:
+        self._default_state = self.saveState()
+        self._panels_menu()
         s = files.settings()
         geometry, state = s.value("geometry"), s.value("window_state")
         if isinstance(geometry, QByteArray):
             self.restoreGeometry(geometry)
-        else:
-            self.resize(1500, 950)
+        self._fit_to_screen(default=not isinstance(geometry, QByteArray))
         if isinstance(state, QByteArray):
             self.restoreState(state)
 
+    def _fit_to_screen(self, default: bool) -> None:
+        """The default 1500x950, or less on a smaller screen: never beyond the available
+        geometry (at 1280x720 the controls and the timeline were off-screen)."""
+        screen = self.screen() or QApplication.primaryScreen()
+        avail = screen.availableGeometry() if screen is not None else None
+        if avail is None or avail.width() <= 0:
+            if default:
+                self.resize(*DEFAULT_SIZE)
+            return
+        w, h = (DEFAULT_SIZE if default else (self.width(), self.height()))
+        w, h = min(w, avail.width() - 20), min(h, avail.height() - 40)
+        self.resize(w, h)
+        if default or not avail.contains(self.frameGeometry()):
+            self.move(avail.x() + (avail.width() - w) // 2, avail.y() + (avail.height() - h) // 2)
+
+    def _panels_menu(self) -> None:
+        """View > Panels (show/hide each dock) and View > Reset layout."""
+        view = next(a.menu() for a in self.menuBar().actions() if a.text() == "&View")
+        view.addSeparator()
+        panels = view.addMenu("&Panels")
+        for dock in self.findChildren(QDockWidget):
+            panels.addAction(dock.toggleViewAction())
+        reset = view.addAction("&Reset layout")
+        reset.triggered.connect(self.reset_layout)
+        self.actions["reset_layout"] = reset
+
+    def reset_layout(self) -> None:
+        self.restoreState(self._default_state)
+        for dock in self.findChildren(QDockWidget):
+            dock.show()
+        self._fit_to_screen(default=True)
+
+    def autosave_now(self) -> None:
+        """Write this window's recovery file now (when there are unsaved changes)."""
+        self.autosave_timer.stop()
+        try:
+            self.autosaver.write(self.project)
+        except (TsswError, OSError) as exc:
+            self.statusBar().showMessage(f"autosave failed: {exc}", 8000)
+
     def closeEvent(self, event) -> None:  # noqa: N802
         self.playback.pause()
+        if not self.maybe_save("quitting"):
+            event.ignore()
+            return
         s = files.settings()
         s.setValue("geometry", self.saveGeometry())
         s.setValue("window_state", self.saveState())
         self.session.close()
-        if not self.quiet:
-            files.clear_autosave()
+        self.autosaver.close()  # a clean exit: nothing to recover
         super().closeEvent(event)

@@ -9,7 +9,10 @@ file that cannot be used leaves everything as it was, with a message saying why.
 from __future__ import annotations
 
 import os
+import time
 
+import numpy as np
+from PySide6.QtCore import Qt
 from PySide6.QtWidgets import QFileDialog, QMessageBox
 
 from app.project import files
@@ -18,6 +21,18 @@ from tssw.errors import TsswError
 
 VIDEO_EXT = (".mp4", ".mov", ".avi", ".mpg", ".mpeg", ".mkv", ".wmv", ".m4v", ".webm")
 IMAGE_EXT = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
+
+
+def frame_ranges(frames) -> str:
+    """``[3, 4, 5, 9]`` -> ``"3-5, 9"`` (at most 4 ranges, then "...")."""
+    frames = np.asarray(frames, int)
+    if len(frames) == 0:
+        return ""
+    breaks = np.flatnonzero(np.diff(frames) > 1)
+    starts = np.r_[frames[0], frames[breaks + 1]]
+    stops = np.r_[frames[breaks], frames[-1]]
+    parts = [f"{a}" if a == b else f"{a}-{b}" for a, b in zip(starts, stops, strict=True)]
+    return ", ".join(parts[:4]) + (", ..." if len(parts) > 4 else "")
 
 
 class FileActions:
@@ -44,11 +59,31 @@ class FileActions:
             files.add_recent(path)
             self._refresh_recent()
 
+    # ---- unsaved changes ---------------------------------------------------------------
+    def maybe_save(self, before: str) -> bool:
+        """Ask Save / Discard / Cancel when there are unsaved changes; True to go on with
+        ``before`` (e.g. "quitting"), False when the user cancelled (or the save failed)."""
+        p = self.project
+        if p.info is None or not p.dirty or self.quiet:
+            return True
+        name = os.path.basename(p.path or p.info.path)
+        buttons = QMessageBox.StandardButton
+        answer = QMessageBox.question(
+            self, "Unsaved changes",
+            f"Save the changes to {name} before {before}?",
+            buttons.Save | buttons.Discard | buttons.Cancel, buttons.Save,
+        )  # fmt: skip
+        if answer == buttons.Save:
+            return self.save_project()
+        return answer == buttons.Discard
+
     def open_path(self, path: str) -> bool:
         """Start opening a video or a project; True when it was started (a video's result
-        comes later: ``session.opened``)."""
+        comes later: ``session.opened``). Unsaved changes are offered to save first."""
         if path.endswith(".json"):
             return self.open_project(path)
+        if not self.maybe_save(f"opening {os.path.basename(path)}"):
+            return False
         self.session.open(path)
         return True
 
@@ -59,27 +94,53 @@ class FileActions:
         mode = self.project.mode
         if ext in IMAGE_EXT:
             if mode == "makeup":
-                self.project.set_mode_param("template", path, "makeup")
-                return True
+                return self.use_template(path)
             self.notify("Cannot use this photo",
                         f"{os.path.basename(path)} is a photo: switch to makeup mode to use "
                         "it as the template (the editor opens videos)")  # fmt: skip
             return False
         if ext == ".json":
             return self.open_project(path)
-        if mode == "replacement" and self.project.info is not None:
+        if mode == "replacement" and self.project.info is not None and not self.quiet:
+            buttons = QMessageBox.StandardButton
+            answer = QMessageBox.question(
+                self, "Dropped a clip",
+                f"Use {os.path.basename(path)} as the replacement source?\n\n"
+                "Yes: its face replaces the one in the open clip. No: open it instead.",
+                buttons.Yes | buttons.No | buttons.Cancel, buttons.Yes,
+            )  # fmt: skip
+            if answer == buttons.Cancel:
+                return False
+            if answer == buttons.Yes:
+                self.session.use_source(path)
+                return True
+        elif mode == "replacement" and self.project.info is not None:
             self.session.use_source(path)
             return True
         return self.open_path(path)
 
+    def use_template(self, path: str) -> bool:
+        """Make the photo ``path`` the makeup template once it reads as an image (a dialog
+        says why not; the project is then untouched)."""
+        import cv2
+
+        if cv2.imread(path) is None:
+            self.notify("Cannot use this photo as the template",
+                        f"{os.path.basename(path)} cannot be read as an image")  # fmt: skip
+            return False
+        self.project.set_mode_param("template", path, "makeup")
+        return True
+
     def dragEnterEvent(self, event) -> None:  # noqa: N802
         if event.mimeData().hasUrls():
-            event.acceptProposedAction()
+            event.setDropAction(Qt.DropAction.CopyAction)
+            event.accept()
 
     def dropEvent(self, event) -> None:  # noqa: N802
         urls = [u.toLocalFile() for u in event.mimeData().urls() if u.isLocalFile()]
         if urls:
-            event.acceptProposedAction()
+            event.setDropAction(Qt.DropAction.CopyAction)
+            event.accept()
             self.handle_drop(urls[0])
 
     def open_dialog(self) -> None:
@@ -94,18 +155,26 @@ class FileActions:
             self.open_project(path)
 
     def open_project(self, path: str) -> bool:
-        """Read a project file and start opening its clip; False (with a message) when the
-        file is not a usable project. The file's landmarks and settings are applied once
-        the clip is open."""
+        """Read a project file and start opening its clip; False (with one message) when the
+        file is not a usable project: the whole file is validated first and nothing of it
+        is applied then. The landmarks and settings are applied once the clip is open."""
         try:
             data = project_io.read(path)
         except TsswError as exc:
             self.notify("Cannot open the project", str(exc))
             return False
+        if not self.maybe_save(f"opening {os.path.basename(path)}"):
+            return False
+        self._open_document(data, path)
+        return True
+
+    def _open_document(self, data: dict, path: str | None, recovered: str | None = None):
+        """Open the clip of the validated project ``data``, then apply ``data`` to it.
+        ``recovered``: the orphaned autosave it came from (deleted once applied)."""
 
         def apply() -> None:
             try:
-                project_io.apply(self.project, data)
+                project_io.apply(self.project, data, modified=recovered is not None)
             except TsswError as exc:
                 self.notify("Cannot open the project", str(exc))
                 self.session.start_analysis()
@@ -113,11 +182,15 @@ class FileActions:
             self.project.path = path
             if not self.project.analysed.all():
                 self.session.start_analysis()
-            files.add_recent(path)
-            self._refresh_recent()
+            if recovered is not None:
+                self.autosave_now()  # this window's own autosave holds the work now
+                files.discard_autosave(recovered)
+                self.statusBar().showMessage("recovered the unsaved work", 8000)
+            elif path is not None:
+                files.add_recent(path)
+                self._refresh_recent()
 
         self.session.open(data["clip"]["path"], analyse=False, then=apply)
-        return True
 
     def save_project(self) -> bool:
         if self.project.path is None:
@@ -135,14 +208,78 @@ class FileActions:
             self.notify("Cannot save the project", str(exc))
             return False
         self.project.path, self.project.dirty = path, False
+        self.autosaver.clear()
         files.add_recent(path)
         self._refresh_recent()
         return True
 
     def export_dialog(self) -> None:
+        """Export the video; if some frames have no landmarks yet (the analysis is still
+        running, or failed there), say which would be unedited and ask first."""
         from app.workers.export import export_dialog
 
-        export_dialog(self)
+        missing = np.flatnonzero(~self.project.analysed) if self.project.info else []
+        if len(missing) == 0 or self.quiet:
+            export_dialog(self)
+            return
+        running = self.session.analysis_worker is not None
+        buttons = QMessageBox.StandardButton
+        where = f"{len(missing)} of {self.project.frame_count} frames ({frame_ranges(missing)})"
+        if running:
+            answer = QMessageBox.question(
+                self, "Export: analysis not finished",
+                f"The landmark analysis is still running: {where} have no landmarks yet "
+                "and would be exported unedited.\n\nWait for the analysis to finish and "
+                "then export? (No exports now, with those frames unedited.)",
+                buttons.Yes | buttons.No | buttons.Cancel, buttons.Yes,
+            )  # fmt: skip
+        else:
+            answer = QMessageBox.question(
+                self, "Export: frames without landmarks",
+                f"{where} have no landmarks and would be exported unedited. Export anyway?",
+                buttons.No | buttons.Cancel, buttons.Cancel,
+            )  # fmt: skip
+        if answer == buttons.No:
+            export_dialog(self)
+        elif answer == buttons.Yes and running:
+            self._export_after_analysis()
+
+    def _export_after_analysis(self) -> None:
+        """Show the analysis' own progress; export when it is done (Cancel: no export)."""
+        from PySide6.QtWidgets import QProgressDialog
+
+        from app.workers.export import export_dialog
+
+        s, n = self.session, self.project.frame_count
+        dialog = QProgressDialog("Finishing the landmark analysis before the export...",
+                                 "Cancel", 0, n, self)  # fmt: skip
+        dialog.setWindowTitle("Export")
+        dialog.setMinimumDuration(0)
+        dialog.setValue(int(self.project.analysed.sum()))
+        dialog.show()
+
+        def progress(done: int, total: int) -> None:
+            dialog.setMaximum(total)
+            dialog.setValue(done)
+
+        def finished() -> None:
+            cleanup()
+            if self.project.analysed.all():
+                export_dialog(self)
+            else:
+                self.notify("Export", "the landmark analysis did not finish: nothing exported")
+
+        def cleanup() -> None:
+            s.analysis_progress.disconnect(progress)
+            s.analysis_done.disconnect(finished)
+            dialog.canceled.disconnect(cleanup)
+            dialog.reset()
+            dialog.close()
+
+        s.analysis_progress.connect(progress)
+        s.analysis_done.connect(finished)
+        dialog.canceled.connect(cleanup)
+        self.export_wait = dialog
 
     def export_landmarks_dialog(self) -> None:
         from app.workers.export import export_landmarks_dialog
@@ -161,21 +298,30 @@ class FileActions:
             act.setToolTip(path)
             act.triggered.connect(lambda _=False, p=path: self.open_path(p))
 
-    def offer_recovery(self) -> None:
-        path = files.pending_recovery()
-        if path is None or self.quiet:
-            return
+    def offer_recovery(self) -> bool:
+        """Offer back the unsaved work of an editor that did not exit cleanly; True when
+        the user accepted and it is being restored (then nothing else should be opened)."""
+        orphans = files.orphaned_autosaves()
+        if not orphans or self.quiet:
+            return False
+        path = orphans[0]
+        try:
+            data = project_io.read(path)
+        except TsswError as exc:
+            self.notify("Cannot recover the autosave", str(exc))
+            files.discard_autosave(path)
+            return False
+        name = os.path.basename(data["project_path"] or data["clip"]["path"])
+        when = time.strftime("%H:%M:%S on %d %b", time.localtime(os.path.getmtime(path)))
+        buttons = QMessageBox.StandardButton
         answer = QMessageBox.question(
-            self, "Recover", "TSSW Studio did not exit cleanly. Recover the autosaved project?"
-        )
-        if answer == QMessageBox.StandardButton.Yes:
-            recovered = self.open_project(path)
-            if recovered:
-                # Never overwrite the recovery file by Save: the project applies later.
-                self.session.opened.connect(self._forget_recovery_path)
-        else:
-            files.clear_autosave()
-
-    def _forget_recovery_path(self, _path: str, _ok: bool) -> None:
-        self.session.opened.disconnect(self._forget_recovery_path)
-        self.project.path = None
+            self, "Recover unsaved work",
+            f"TSSW Studio did not exit cleanly. Recover the unsaved work on {name} "
+            f"(autosaved at {when})?\n\nNo deletes it.",
+            buttons.Yes | buttons.No, buttons.Yes,
+        )  # fmt: skip
+        if answer != buttons.Yes:
+            files.discard_autosave(path)
+            return False
+        self._open_document(data, data["project_path"], recovered=path)
+        return True

@@ -165,6 +165,7 @@ def as_user(qapp, tmp_path, monkeypatch, no_dangling_threads):
     """
     from PySide6.QtCore import QSettings, QStandardPaths
     from PySide6.QtWidgets import QApplication, QMessageBox
+    from shiboken6 import getCppPointer
 
     import app.main
     from app.window import MainWindow
@@ -181,13 +182,16 @@ def as_user(qapp, tmp_path, monkeypatch, no_dangling_threads):
     monkeypatch.setattr(QApplication, "exec", lambda *a: 0)
     started: list = []
 
+    def windows():
+        return {getCppPointer(w)[0]: w for w in QApplication.topLevelWidgets()
+                if isinstance(w, MainWindow)}  # fmt: skip
+
     def start(argv=()):
-        before = {id(w) for w in QApplication.topLevelWidgets()}
-        assert app.main.main(list(argv)) == 0
-        new = [w for w in QApplication.topLevelWidgets()
-               if isinstance(w, MainWindow) and id(w) not in before]  # fmt: skip
-        assert len(new) == 1
-        started.append(new[0])
+        before = windows()
+        code = app.main.main(list(argv))
+        new = [w for ptr, w in windows().items() if ptr not in before]
+        started.extend(new)
+        assert code == 0 and len(new) == 1, (code, new)
         return new[0]
 
     yield start, answers

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 
+from PySide6.QtCore import Signal
 from PySide6.QtWidgets import (
     QButtonGroup,
     QCheckBox,
@@ -32,7 +33,14 @@ LABELS = {
 
 
 class ModePanel(QWidget):
-    """Radio buttons pick the mode; the stacked page below holds that mode's settings."""
+    """Radio buttons pick the mode; the stacked page below holds that mode's settings.
+
+    ``template_chosen(path)`` / ``source_chosen(path)``: a file picked in the dialogs; the
+    window checks it before the project takes it.
+    """
+
+    template_chosen = Signal(str)
+    source_chosen = Signal(str)
 
     def __init__(self, project: Project, parent=None) -> None:
         super().__init__(parent)
@@ -108,7 +116,7 @@ class ModePanel(QWidget):
         self.template_label = QLabel()
         self.template_label.setWordWrap(True)
         choose = QPushButton("Choose template photo...")
-        choose.clicked.connect(self._choose_template)
+        choose.clicked.connect(self.choose_template)
         form.addRow("template", self.template_label)
         form.addRow("", choose)
         self._slider(form, "makeup", "detail", "skin detail", 0.0, 1.0)
@@ -126,7 +134,7 @@ class ModePanel(QWidget):
         self.source_label = QLabel()
         self.source_label.setWordWrap(True)
         choose = QPushButton("Choose source clip...")
-        choose.clicked.connect(self._choose_source)
+        choose.clicked.connect(self.choose_source)
         form.addRow("source", self.source_label)
         form.addRow("", choose)
         offset = QSpinBox()
@@ -154,16 +162,16 @@ class ModePanel(QWidget):
         self.template_label.setText(os.path.basename(t) if t else "none: drop a face photo")
         self.source_label.setText(os.path.basename(s) if s else "none: drop a video")
 
-    def _choose_template(self) -> None:
+    def choose_template(self) -> None:
         path, _ = QFileDialog.getOpenFileName(
             self, "Template photo", "", "Images (*.png *.jpg *.jpeg *.bmp)"
         )
         if path:
-            self.project.set_mode_param("template", path, "makeup")
+            self.template_chosen.emit(path)
 
-    def _choose_source(self) -> None:
+    def choose_source(self) -> None:
         path, _ = QFileDialog.getOpenFileName(
             self, "Source clip", "", "Videos (*.mp4 *.mov *.avi *.mpg *.mkv *.wmv)"
         )
         if path:
-            self.project.set_mode_param("source", path, "replacement")
+            self.source_chosen.emit(path)

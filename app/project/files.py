@@ -1,8 +1,18 @@
-"""Settings, recent files and autosave (QSettings; the autosave is a project file)."""
+"""Settings, recent files and autosave (QSettings; the autosave is a project file).
+
+Each editor window autosaves to its own file and holds a lock on it, so a second window
+never offers to recover (or deletes) the live session of the first.
+"""
 
 from __future__ import annotations
 
 import os
+import uuid
+
+try:
+    import fcntl
+except ImportError:  # pragma: no cover (Windows)
+    fcntl = None
 
 from PySide6.QtCore import QSettings, QStandardPaths
 
@@ -29,28 +39,83 @@ def add_recent(path: str) -> None:
     settings().setValue("recent", files[:MAX_RECENT])
 
 
-def autosave_path() -> str:
-    folder = QStandardPaths.writableLocation(QStandardPaths.StandardLocation.AppDataLocation)
+def autosave_folder() -> str:
+    folder = os.path.join(
+        QStandardPaths.writableLocation(QStandardPaths.StandardLocation.AppDataLocation),
+        "autosave",
+    )
     os.makedirs(folder, exist_ok=True)
-    return os.path.join(folder, "autosave.tssw.json")
+    return folder
 
 
-def autosave(project: Project) -> bool:
-    """Write the recovery file when there are unsaved changes; True if written."""
-    if project.info is None or not project.dirty:
-        return False
-    project_io.save(project, autosave_path())
-    return True
+def _try_lock(path: str):
+    """An open file holding an exclusive lock on ``path``, or None if another process
+    holds it. The lock dies with the process (kill -9 included)."""
+    fh = open(path, "a+")  # noqa: SIM115 (kept open: it is the lock)
+    if fcntl is None:  # no advisory locks here: the file's existence is the lock
+        return fh
+    try:
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        fh.close()
+        return None
+    return fh
 
 
-def clear_autosave() -> None:
-    """Called on a clean exit: there is nothing to recover."""
-    path = autosave_path()
-    if os.path.exists(path):
-        os.unlink(path)
+class Autosave:
+    """One window's recovery file, ``<id>.tssw.json`` in :func:`autosave_folder`, and the
+    lock ``<id>.lock`` the window holds for its life. Another window never offers (or
+    deletes) a recovery file whose lock is held; a crash releases the lock, so the next
+    start finds the file orphaned and offers it."""
+
+    def __init__(self) -> None:
+        self.id = uuid.uuid4().hex[:12]
+        folder = autosave_folder()
+        self.path = os.path.join(folder, f"{self.id}.tssw.json")
+        self._lock_path = os.path.join(folder, f"{self.id}.lock")
+        self._lock = _try_lock(self._lock_path)
+
+    def write(self, project: Project) -> bool:
+        """Write the recovery file when there are unsaved changes; True if written."""
+        if project.info is None or not project.dirty:
+            return False
+        project_io.save(project, self.path, autosave=True)
+        return True
+
+    def clear(self) -> None:
+        """Nothing to recover (saved, discarded, or a clean exit): remove the file."""
+        if os.path.exists(self.path):
+            os.unlink(self.path)
+
+    def close(self) -> None:
+        """A clean exit: remove the file and release the lock."""
+        self.clear()
+        if self._lock is not None:
+            self._lock.close()
+            self._lock = None
+            if os.path.exists(self._lock_path):
+                os.unlink(self._lock_path)
 
 
-def pending_recovery() -> str | None:
-    """The autosave left by a session that did not exit cleanly, if any."""
-    path = autosave_path()
-    return path if os.path.exists(path) else None
+def orphaned_autosaves() -> list[str]:
+    """Recovery files left by editors that did not exit cleanly (their lock is free),
+    newest first. Files of running editors are never listed."""
+    folder = autosave_folder()
+    found = []
+    for name in os.listdir(folder):
+        if not name.endswith(".tssw.json"):
+            continue
+        path = os.path.join(folder, name)
+        lock = _try_lock(os.path.join(folder, name[: -len(".tssw.json")] + ".lock"))
+        if lock is None:
+            continue  # a live editor's
+        lock.close()
+        found.append(path)
+    return sorted(found, key=os.path.getmtime, reverse=True)
+
+
+def discard_autosave(path: str) -> None:
+    """Remove an orphaned recovery file and its lock file."""
+    for p in (path, path[: -len(".tssw.json")] + ".lock"):
+        if os.path.exists(p):
+            os.unlink(p)

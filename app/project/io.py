@@ -2,7 +2,9 @@
 
 The file is self-contained: detected landmarks are stored too, so reopening does not rerun
 the analysis. NaN (missing) coordinates are written as ``null``. Writing goes to a
-temporary name that is renamed at the end, so a crash never leaves half a project file.
+temporary name, flushed to disk (fsync) and renamed at the end, so a crash never leaves half
+a project file; the file gets the user's normal mode (umask), not the temp file's 0600.
+Reading validates the whole document first (:mod:`app.project.schema`).
 """
 
 from __future__ import annotations
@@ -14,14 +16,9 @@ import tempfile
 import numpy as np
 
 from app.project.model import MODE_DEFAULTS, MODES, Project
-from tssw.errors import TsswError
+from app.project.schema import FORMAT, VERSION, ProjectFileError, load
 
-FORMAT = "tssw-studio-project"
-VERSION = 1
-
-
-class ProjectFileError(TsswError):
-    """A project file cannot be read: the message says why."""
+__all__ = ["FORMAT", "VERSION", "ProjectFileError", "apply", "read", "save", "to_dict"]
 
 
 def _points_to_json(a: np.ndarray) -> list:
@@ -35,8 +32,9 @@ def _points_from_json(rows: list, k: int) -> np.ndarray:
     return a
 
 
-def to_dict(project: Project) -> dict:
-    """The JSON-ready content of ``project``."""
+def to_dict(project: Project, autosave: bool = False) -> dict:
+    """The JSON-ready content of ``project``; an ``autosave`` also keeps where the project
+    was saved, so a recovered session saves back there."""
     info = project.info
     if info is None:
         raise ProjectFileError("there is no clip open to save")
@@ -59,6 +57,8 @@ def to_dict(project: Project) -> dict:
         "alpha": project.alpha,
         "beta": project.beta,
         "method": project.method,
+        "face_track": project.face_track,
+        "project_path": project.path if autosave else None,
         "landmarks": {
             str(int(t)): {
                 "points": _points_to_json(project.detected[t]),
@@ -73,47 +73,59 @@ def to_dict(project: Project) -> dict:
     }
 
 
-def save(project: Project, path: str) -> None:
-    """Write ``project`` to ``path`` atomically and remember the path."""
-    text = json.dumps(to_dict(project), indent=1)
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def write_atomic(path: str, text: str) -> None:
+    """Write ``text`` to ``path``: temp file in the same folder, fsync, rename, mode 0666
+    less the umask."""
     folder = os.path.dirname(os.path.abspath(path))
     fd, tmp = tempfile.mkstemp(prefix=".tssw-project-", suffix=".tmp", dir=folder)
     try:
-        with os.fdopen(fd, "w") as fh:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
             fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+    try:  # the rename itself survives a power cut once the folder is flushed
+        dir_fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(dir_fd)
+    except OSError:
+        pass
+    finally:
+        os.close(dir_fd)
+
+
+def save(project: Project, path: str, autosave: bool = False) -> None:
+    """Write ``project`` to ``path`` atomically."""
+    write_atomic(path, json.dumps(to_dict(project, autosave), separators=(",", ":")))
 
 
 def read(path: str) -> dict:
-    """Read and validate a project file; raises :class:`ProjectFileError` with the reason."""
-    try:
-        with open(path) as fh:
-            data = json.load(fh)
-    except OSError as exc:
-        raise ProjectFileError(f"cannot read {path}: {exc.strerror}") from exc
-    except json.JSONDecodeError as exc:
-        raise ProjectFileError(f"{path} is not a project file (not JSON: {exc.msg})") from exc
-    if not isinstance(data, dict) or data.get("format") != FORMAT:
-        raise ProjectFileError(f"{path} is not a TSSW Studio project file")
-    if data.get("version", 0) > VERSION:
-        raise ProjectFileError(
-            f"{path} was written by a newer TSSW Studio (format version {data['version']}, "
-            f"this one reads up to {VERSION})"
-        )
-    if data.get("mode") not in MODES:
-        raise ProjectFileError(f"{path}: unknown mode {data.get('mode')!r}")
-    return data
+    """Read and validate a project file as a whole (see :func:`app.project.schema.load`);
+    raises :class:`ProjectFileError` with the reason. Nothing is applied."""
+    return load(path)
 
 
-def apply(project: Project, data: dict) -> None:
-    """Restore landmarks, edits and settings from ``data`` onto a project whose clip is open.
+def apply(project: Project, data: dict, modified: bool = False) -> None:
+    """Restore landmarks, edits and settings from ``data`` (a document from :func:`read`)
+    onto a project whose clip is open; ``modified`` marks the result as unsaved (a
+    recovered autosave is).
 
     The caller opens ``data["clip"]["path"]`` first (that needs the engine's reader); this
-    checks the clip matches what the project was made for.
+    checks the clip matches what the project was made for, and builds everything before
+    changing the project, so a mismatch leaves it as it was.
     """
     info = project.info
     clip = data["clip"]
@@ -122,36 +134,38 @@ def apply(project: Project, data: dict) -> None:
             f"the clip has {project.frame_count} frames but the project was made for "
             f"{clip['frame_count']}: it belongs to another video"
         )
-    try:
-        for key, entry in data.get("landmarks", {}).items():
-            t = int(key)
-            project.detected[t] = _points_from_json(entry["points"], 68)
-            conf = entry.get("confidence")
-            project.confidence[t] = np.nan if conf is None else conf
-            project.analysed[t] = True
-        project.landmark_edits = {
-            int(t): _points_from_json(p, 68) for t, p in data.get("landmark_edits", {}).items()
-        }
-        project.forehead_edits = {
-            int(t): _points_from_json(p, 7) for t, p in data.get("forehead_edits", {}).items()
-        }
-    except (KeyError, TypeError, ValueError, IndexError) as exc:
-        raise ProjectFileError(f"the project's landmarks are malformed: {exc}") from exc
+    if (info.width, info.height) != (clip["width"], clip["height"]):
+        raise ProjectFileError(
+            f"the clip is {info.width}x{info.height} but the project was made for "
+            f"{clip['width']}x{clip['height']}: it belongs to another video"
+        )
+    n = project.frame_count
+    detected, confidence = project.detected.copy(), project.confidence.copy()
+    analysed = project.analysed.copy()
+    for key, entry in data["landmarks"].items():
+        t = int(key)
+        detected[t] = _points_from_json(entry["points"], 68)
+        confidence[t] = np.nan if entry["confidence"] is None else entry["confidence"]
+        analysed[t] = True
+    landmark_edits = {int(t): _points_from_json(p, 68) for t, p in data["landmark_edits"].items()}
+    forehead_edits = {int(t): _points_from_json(p, 7) for t, p in data["forehead_edits"].items()}
     params = {m: dict(MODE_DEFAULTS[m]) for m in MODES}
-    for mode, values in data.get("mode_params", {}).items():
-        if mode in params:
-            params[mode].update(values)
+    for mode, values in data["mode_params"].items():
+        params[mode].update(values)
+    # Everything is built: apply it at once.
+    project.detected, project.confidence, project.analysed = detected, confidence, analysed
+    project.landmark_edits, project.forehead_edits = landmark_edits, forehead_edits
     project.mode_params = params
     project.mode = data["mode"]
-    project.alpha = float(data.get("alpha", 0.8))
-    project.beta = float(data.get("beta", 1.0))
-    project.method = data.get("method", "tssw")
-    n = project.frame_count
-    project.in_point = int(np.clip(data.get("in_point", 0), 0, n - 1))
-    project.out_point = int(np.clip(data.get("out_point", n - 1), project.in_point, n - 1))
-    project.dirty = False
+    project.alpha, project.beta = float(data["alpha"]), float(data["beta"])
+    project.method = data["method"]
+    project.face_track = data["face_track"]
+    project.in_point = int(data["in_point"])
+    project.out_point = int(data["out_point"])
+    project.version += 1
+    project.dirty = modified
     project.landmarks_changed.emit(0, n)
     project.mode_changed.emit(project.mode)
     project.params_changed.emit()
     project.range_changed.emit()
-    project.set_frame(int(data.get("current_frame", 0)))
+    project.set_frame(int(data["current_frame"]))

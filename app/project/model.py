@@ -55,6 +55,8 @@ class Project(QObject):
     mode_changed(str) : a different mode was picked.
     params_changed : alpha, beta, method or a mode setting changed.
     range_changed : the in or out point moved.
+    changed : something worth saving changed (an autosave follows a few seconds later).
+    modified_changed(bool) : the unsaved-changes state flipped (the title's ``*``).
     """
 
     clip_changed = Signal()
@@ -64,6 +66,8 @@ class Project(QObject):
     mode_changed = Signal(str)
     params_changed = Signal()
     range_changed = Signal()
+    changed = Signal()
+    modified_changed = Signal(bool)
 
     def __init__(self, parent: QObject | None = None) -> None:
         super().__init__(parent)
@@ -78,7 +82,25 @@ class Project(QObject):
         self.beta = DEFAULT_BETA
         self.method = "tssw"
         self.path: str | None = None  # where the project was last saved
-        self.dirty = False
+        self.face_track: int | None = None  # the tracked face the user picked (None: auto)
+        self._dirty = False
+
+    # ---- unsaved changes ---------------------------------------------------------------
+    @property
+    def dirty(self) -> bool:
+        """True when there are changes not saved to ``path``."""
+        return self._dirty
+
+    @dirty.setter
+    def dirty(self, value: bool) -> None:
+        value = bool(value)
+        if value != self._dirty:
+            self._dirty = value
+            self.modified_changed.emit(value)
+
+    def _touch(self) -> None:
+        self.dirty = True
+        self.changed.emit()
 
     # ---- clip and landmarks ------------------------------------------------------------
     def _reset_clip_state(self, n: int) -> None:
@@ -99,7 +121,9 @@ class Project(QObject):
         """Adopt a newly opened clip; all landmarks and edits are cleared."""
         self.info = info
         self._reset_clip_state(info.frame_count)
-        self.dirty = True
+        self.face_track = None
+        self.path = None
+        self.dirty = False  # opening a clip alone is nothing to save
         self.clip_changed.emit()
         self.frame_changed.emit(0)
 
@@ -107,19 +131,24 @@ class Project(QObject):
     def frame_count(self) -> int:
         return 0 if self.info is None else self.info.frame_count
 
-    def set_detected(self, start: int, points: np.ndarray, confidence: np.ndarray) -> None:
+    def set_detected(
+        self, start: int, points: np.ndarray, confidence: np.ndarray, edited: bool = False
+    ) -> None:
         """Store analysis results for frames ``start .. start+len(points)``.
 
         Parameters
         ----------
         points : (k, 68, 2) float, NaN rows where no face was found.
         confidence : (k,) float in [0, 1].
+        edited : the user caused them (a re-track after a drag, its undo): unsaved work.
         """
         stop = start + len(points)
         self.detected[start:stop] = points
         self.confidence[start:stop] = confidence
         self.analysed[start:stop] = True
         self.version += 1
+        if edited:
+            self._touch()
         self.landmarks_changed.emit(start, stop)
 
     def landmarks(self, t: int) -> np.ndarray:
@@ -148,7 +177,7 @@ class Project(QObject):
         else:
             edits[t] = np.array(points, float)
         self.version += 1
-        self.dirty = True
+        self._touch()
         self.edits_changed.emit(t)
 
     def forehead_points(self, t: int) -> np.ndarray:
@@ -167,12 +196,12 @@ class Project(QObject):
 
     def set_in_point(self, t: int) -> None:
         self.in_point = int(np.clip(t, 0, self.out_point))
-        self.dirty = True
+        self._touch()
         self.range_changed.emit()
 
     def set_out_point(self, t: int) -> None:
         self.out_point = int(np.clip(t, self.in_point, max(self.frame_count - 1, 0)))
-        self.dirty = True
+        self._touch()
         self.range_changed.emit()
 
     # ---- mode and parameters -----------------------------------------------------------
@@ -181,7 +210,7 @@ class Project(QObject):
             raise ValueError(f"unknown mode {mode!r}; expected one of {', '.join(MODES)}")
         if mode != self.mode:
             self.mode = mode
-            self.dirty = True
+            self._touch()
             self.mode_changed.emit(mode)
             self.params_changed.emit()
 
@@ -189,7 +218,7 @@ class Project(QObject):
         params = self.mode_params[mode or self.mode]
         if params.get(name) != value:
             params[name] = value
-            self.dirty = True
+            self._touch()
             self.params_changed.emit()
 
     def set_params(self, **kw) -> None:
@@ -204,7 +233,7 @@ class Project(QObject):
                 setattr(self, key, value)
                 changed = True
         if changed:
-            self.dirty = True
+            self._touch()
             self.params_changed.emit()
 
     # ---- marks -------------------------------------------------------------------------

@@ -57,7 +57,7 @@ class Retracked:
         self.after = (np.array(points, float), np.array(confidence, float))
 
     def apply(self, which) -> None:
-        self.project.set_detected(self.start, *which)
+        self.project.set_detected(self.start, *which, edited=True)
 
 
 class DragEdit(SetFrameEdit):

@@ -16,6 +16,7 @@ from PySide6.QtWidgets import (
     QGraphicsRectItem,
     QGraphicsScene,
     QGraphicsView,
+    QLabel,
 )
 
 from app.views.overlays import make_overlays
@@ -76,6 +77,8 @@ class FrameViewer(QGraphicsView):
     landmark_dragged = Signal(int, object, object)
     forehead_dragged = Signal(int, object, object)
     forehead_clicked = Signal(float, float)
+    files_dropped = Signal(list)  # local paths dropped on the viewer
+    notice_clicked = Signal()
 
     def __init__(self, parent=None) -> None:
         super().__init__(parent)
@@ -112,6 +115,20 @@ class FrameViewer(QGraphicsView):
         self.overlays["landmarks"].drag_finished.connect(self.landmark_dragged)
         self.overlays["forehead"].drag_finished.connect(self.forehead_dragged)
         self.overlays["lattice"].setVisible(False)
+        # What the mode lacks, over the frame ("Drop a face photo here or click to choose").
+        self.notice = QLabel(self)
+        self.notice.setObjectName("viewer_notice")
+        self.notice.setWordWrap(True)
+        self.notice.setAlignment(Qt.AlignmentFlag.AlignCenter)
+        self.notice.setStyleSheet(
+            "QLabel { background: rgba(20, 20, 20, 200); color: #ffd54f; padding: 10px;"
+            " border: 1px solid #ffd54f; border-radius: 6px; font-size: 13px; }"
+        )
+        self.notice.setCursor(Qt.CursorShape.PointingHandCursor)
+        self.notice.mousePressEvent = lambda _e: self.notice_clicked.emit()
+        self.notice.hide()
+        self.setAcceptDrops(True)
+        self.viewport().setAcceptDrops(True)
 
     # ---- content -----------------------------------------------------------------------
     def set_frames(self, original: np.ndarray, edited: np.ndarray | None) -> None:
@@ -137,6 +154,43 @@ class FrameViewer(QGraphicsView):
             raise ValueError(f"unknown view {view!r}")
         self.view = view
         self._apply_view()
+
+    def set_notice(self, text: str) -> None:
+        """Show ``text`` over the frame ("" hides it)."""
+        self.notice.setText(text)
+        self.notice.setVisible(bool(text))
+        self._place_notice()
+
+    def _place_notice(self) -> None:
+        if self.notice.isVisible():
+            w = min(460, max(200, self.viewport().width() - 40))
+            self.notice.setFixedWidth(w)
+            self.notice.adjustSize()
+            self.notice.move((self.width() - w) // 2, 24)
+            self.notice.raise_()
+
+    # ---- drops (the most natural place to drop a clip or a photo) ------------------------
+    @staticmethod
+    def _local_paths(event) -> list[str]:
+        mime = event.mimeData()
+        return [u.toLocalFile() for u in mime.urls() if u.isLocalFile()] if mime.hasUrls() else []
+
+    def dragEnterEvent(self, event) -> None:  # noqa: N802
+        if self._local_paths(event):
+            event.setDropAction(Qt.DropAction.CopyAction)
+            event.accept()
+        else:
+            event.ignore()
+
+    def dragMoveEvent(self, event) -> None:  # noqa: N802 (the scene would refuse it)
+        self.dragEnterEvent(event)
+
+    def dropEvent(self, event) -> None:  # noqa: N802
+        paths = self._local_paths(event)
+        if paths:
+            event.setDropAction(Qt.DropAction.CopyAction)
+            event.accept()
+            self.files_dropped.emit(paths)
 
     def set_overlay_visible(self, name: str, visible: bool) -> None:
         self.overlays[name].setVisible(visible)
@@ -190,6 +244,7 @@ class FrameViewer(QGraphicsView):
 
     def resizeEvent(self, event) -> None:  # noqa: N802
         super().resizeEvent(event)
+        self._place_notice()
         # Re-fit only in fit mode and only for a size not fitted yet: never from a resize
         # the fit itself caused.
         if self.fitting and self._fitted_size != (self.viewport().size(), self._size):

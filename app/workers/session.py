@@ -15,7 +15,7 @@ from PySide6.QtGui import QUndoStack
 
 from app.project.model import Project
 from app.workers import analysis, detector
-from app.workers.engine import FrameRequest, PreviewSpec, snapshot_points
+from app.workers.engine import FrameRequest, PreviewSpec, mode_kwargs, snapshot_points
 from app.workers.retrack import Retracker
 from app.workers.threads import PreviewService, start_generator, wait_for
 
@@ -69,6 +69,7 @@ class Session(QObject):
         self._spec_cache: tuple[int, tuple, PreviewSpec] | None = None
         self.last_latency_ms = {"frame": np.nan, "preview": np.nan, "preview_full": np.nan}
         self._last_answered = None
+        self._missing = ""
         p = self.project
         p.frame_changed.connect(lambda _: self.request())
         p.params_changed.connect(self._on_params)
@@ -229,6 +230,8 @@ class Session(QObject):
         info = self.project.info
         if spec is None or info is None or self.analysis_worker is not None:
             return
+        if self.missing_input():
+            return  # the mode cannot edit anything yet: no curves to compute
         self.warp_started.emit()
         self.warp_worker = start_generator(
             analysis.warp_analysis,
@@ -266,13 +269,34 @@ class Session(QObject):
         self._spec_cache = (*key, spec)
         return spec
 
+    def missing_input(self) -> str:
+        """What the current mode lacks to edit anything ("" when nothing): makeup without a
+        template photo, replacement without a source clip."""
+        p = self.project
+        try:
+            mode_kwargs(p.mode, p.mode_params[p.mode])
+        except ValueError as exc:
+            return str(exc)
+        return ""
+
     def request(self) -> None:
         p = self.project
         if p.info is None:
             return
         t = p.current_frame
-        spec = self.spec() if p.analysed[t] else None
+        missing = self.missing_input()
+        if missing:
+            # Nothing to preview: show the unedited frame, never the last mode's edit.
+            self.result = None
+            spec = None
+        else:
+            spec = self.spec() if p.analysed[t] else None
+        if missing != self._missing:
+            self._missing = missing
+            self.input_missing.emit(missing)
         self.preview.request(FrameRequest(t, spec, time.perf_counter()))
+
+    input_missing = Signal(str)
 
     def _on_params(self) -> None:
         self.request()
@@ -300,7 +324,7 @@ class Session(QObject):
         self.frame_shown.emit(request.t, frame, self.result.edited if keep else None)
 
     def _on_preview(self, request: FrameRequest, result) -> None:
-        if request.t != self.project.current_frame:
+        if request.t != self.project.current_frame or self._missing:
             return
         current = self.spec()
         if current is not None and request.preview is not None and request.preview != current:
