@@ -7,9 +7,11 @@ the default. Printed per shared clip (``videos/`` of the data folder): frames wi
 face, re-acquisitions, cuts found, frames with low-confidence points (< 0.5), detector runs
 and tracking speed. Then cases built from the shared clips where the answer is known:
 clips concatenated (true cuts at the joins), a face moved into a 1080x1920 portrait frame
-at about 110 px and into a 640x360 frame at about 60 px, a second person alone in the
+at about 110 px and into a 640x360 frame at about 52 px (a dlib box of 52 px is a face
+about 60 px wide), a second person alone in the
 frame while the chosen one is away (does the track jump to them?), and a cheek patch of
-another face over the mouth (how many of those frames get a low mouth confidence, how many
+another face over the mouth (how many of those frames get a low mouth confidence, or a low
+eye or brow ("upper") confidence, how many
 clean frames get any low point). Speed on one 720p clip, pinned to one core, median of
 three runs, before and after.
 """
@@ -56,14 +58,44 @@ def _frames(path: str, limit: int | None = None, size=None) -> list[np.ndarray]:
     return out
 
 
-def _run(detector, frames, **kw) -> dict:
+def _stream(path: str, limit: int | None, clock: dict):
+    """Frames of ``path`` one at a time (a long clip is never held in memory), adding the
+    decoding time to ``clock['decode']``."""
+    from tssw.video import open_video
+
+    with open_video(path) as reader:
+        it = iter(reader)
+        n = 0
+        while limit is None or n < limit:
+            t = time.perf_counter()
+            try:
+                frame = next(it)
+            except StopIteration:
+                return
+            clock["decode"] += time.perf_counter() - t
+            n += 1
+            yield frame
+
+
+def _run(detector, frames, keep: bool = True, **kw) -> dict:
+    """Track ``frames`` (a list, or a path to stream); tracking time excludes decoding."""
     tracker = FaceTracker(detector, **kw)
+    clock = {"decode": 0.0}
+    if isinstance(frames, tuple):
+        frames = _stream(*frames, clock)
     t0 = time.perf_counter()
-    res = list(tracker.track(frames))
-    dt = time.perf_counter() - t0
+    res = []
+    for r in tracker.track(frames):
+        if not keep:  # only what the counts need
+            r = type(r)(r.index, r.points[:0], r.confidence, r.track_id, False, {},
+                        None if r.point_confidence is None else r.point_confidence < LOW)  # fmt: skip
+        res.append(r)
+    dt = time.perf_counter() - t0 - clock["decode"]
     found = np.array([r.track_id >= 0 for r in res])
-    pc = np.array([r.point_confidence if r.point_confidence is not None else np.zeros(68)
-                   for r in res])  # fmt: skip
+    pc = np.array([r.point_confidence if r.point_confidence is not None else np.ones(68)
+                   for r in res], dtype=np.float64)  # fmt: skip
+    if not keep:  # booleans "below LOW" were kept: 1 is low
+        pc = 1.0 - pc
     return {
         "frames": len(res),
         "face_frames": int(found.sum()),
@@ -85,11 +117,11 @@ def _strip(r: dict) -> dict:
 def bench_clips(detector, clips, limit) -> list[dict]:
     rows = []
     for label, path in clips:
-        frames = _frames(path, limit)
-        b, a = _run(detector, frames, **BEFORE), _run(detector, frames)
+        b = _run(detector, (path, limit), keep=False, **BEFORE)
+        a = _run(detector, (path, limit), keep=False)
         rows.append({"clip": label, "before": _strip(b), "after": _strip(a)})
         print(
-            f"{label:32s} {len(frames):6d} {b['face_frames']:6d} {a['face_frames']:6d} "
+            f"{label:32s} {a['frames']:6d} {b['face_frames']:6d} {a['face_frames']:6d} "
             f"{a['reacquisitions']:6d} {len(a['cuts']):5d} {a['low_frames']:5d} "
             f"{b['detections']:5d} {a['detections']:5d} {a['fine_searches']:5d} "
             f"{a['descriptors']:5d} {b['fps']:7.1f} {a['fps']:7.1f}",
@@ -141,7 +173,7 @@ def bench_small(detector, path, limit) -> list[dict]:
     rows = []
     for name, hw, face_w, where in (
         ("1080x1920 portrait, face ~110 px", (1920, 1080), 110, (500, 1100)),
-        ("640x360, face ~62 px", (360, 640), 62, (300, 150)),
+        ("640x360, face ~52 px", (360, 640), 52, (300, 150)),
     ):
         frames = _place(base, hw, face_w, where)
         b, a = _run(detector, frames, **BEFORE), _run(detector, frames)
@@ -192,7 +224,7 @@ def _cover_mouth(frames, points, span, skin):
 def bench_occlusion(detector, clips, skin) -> dict:
     rows = []
     mouth = list(REGIONS["mouth"])
-    upper = list(REGIONS["eyes"] + REGIONS["brows"] + REGIONS["nose"])
+    upper = list(REGIONS["eyes"] + REGIONS["brows"])  # the patch reaches the nose's base
     for label, path in clips:
         frames = _frames(path, 150)
         clean = _run(detector, frames)
@@ -231,12 +263,18 @@ def _skin_patch(data: str):
 
 
 def bench_speed(detector, path, limit, repeats=3) -> dict:
-    frames = _frames(path, limit)
-    out = {}
-    for name, kw in (("before", BEFORE), ("after", {})):
-        out[name] = statistics.median(_run(detector, frames, **kw)["fps"] for _ in range(repeats))
+    """Median tracking fps, before and after, runs interleaved (the machine's load drifts)."""
+    fps = {"before": [], "after": []}
+    n = 0
+    for _ in range(repeats):
+        for name, kw in (("before", BEFORE), ("after", {})):
+            r = _run(detector, (path, limit), keep=False, **kw)
+            fps[name].append(r["fps"])
+            n = r["frames"]
+    out = {k: statistics.median(v) for k, v in fps.items()}
+    out["runs"] = fps
     out["ratio"] = out["after"] / out["before"]
-    out["frames"] = len(frames)
+    out["frames"] = n
     return out
 
 

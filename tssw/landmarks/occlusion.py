@@ -90,88 +90,109 @@ def _part_boxes() -> dict[str, tuple[int, int, int, int]]:
 BOXES = _part_boxes()
 
 
-def _hog(gray: np.ndarray) -> np.ndarray:
-    """(SIZE, SIZE) float gray -> (CELL * CELL * 9,) unit-norm orientation histogram."""
-    gx = cv2.Sobel(gray, cv2.CV_32F, 1, 0, ksize=3)
-    gy = cv2.Sobel(gray, cv2.CV_32F, 0, 1, ksize=3)
-    mag = np.sqrt(gx * gx + gy * gy)
-    ang = (np.arctan2(gy, gx) % np.pi) / np.pi * 9  # unsigned, 9 bins
-    b = np.minimum(ang.astype(np.int64), 8)
-    c = SIZE // CELL
-    cell = (np.arange(SIZE) // c)[:, None] * CELL + (np.arange(SIZE) // c)[None, :]
-    h = np.bincount((cell * 9 + b).ravel(), weights=mag.ravel(), minlength=CELL * CELL * 9)
-    n = np.linalg.norm(h)
-    h = np.minimum(h / n, 0.2) if n > 1e-6 else h
-    n = np.linalg.norm(h)
-    return h / n if n > 1e-6 else h
+NAMES = tuple(PARTS)
+_NP = len(NAMES)
+_K = CELL * CELL * 9  # orientation-histogram length
+DIM = _K + 3  # a part's descriptor length
+_BOX = np.array([BOXES[n] for n in NAMES])  # (P, 4) x0, y0, x1, y1
+_MAXPTS = max(len(i) for i in PARTS.values())
+# Each part's points padded to _MAXPTS (the padding repeats the first point, masked out).
+_PIDX = np.array([list(i) + [i[0]] * (_MAXPTS - len(i)) for i in PARTS.values()])
+_PMASK = np.array([[1.0] * len(i) + [0.0] * (_MAXPTS - len(i)) for i in PARTS.values()])
+_NPTS = _PMASK.sum(axis=1)
+_PART_OF = np.empty(68, dtype=np.int64)  # point -> its part
+for _j, _i in enumerate(PARTS.values()):
+    _PART_OF[list(_i)] = _j
+_CELL_OF = (np.arange(SIZE) // (SIZE // CELL))[:, None] * CELL + (np.arange(SIZE) // (SIZE // CELL))
+_CELL_OF = (_CELL_OF * 9).ravel()
 
 
-def part_descriptors(frame: np.ndarray, points: np.ndarray) -> dict[str, np.ndarray]:
-    """Per part, the (CELL*CELL*9 + 3,) descriptor of the face in ``frame`` whose 68 points
-    are ``points``: orientation histogram, then the mean L, a, b divided by 100."""
+def _hogs(patches: np.ndarray) -> np.ndarray:
+    """(P, SIZE, SIZE) float gray patches -> (P, CELL*CELL*9) orientation histograms, 9
+    unsigned bins over CELL x CELL cells, each row of unit norm (clipped at 0.2, HOG-style)."""
+    gx = np.zeros_like(patches)
+    gy = np.zeros_like(patches)
+    gx[:, :, 1:-1] = patches[:, :, 2:] - patches[:, :, :-2]
+    gy[:, 1:-1, :] = patches[:, 2:, :] - patches[:, :-2, :]
+    mag = np.sqrt(gx * gx + gy * gy).reshape(len(patches), -1)
+    b = np.minimum(((np.arctan2(gy, gx) % np.pi) * (9 / np.pi)).astype(np.int64), 8)
+    idx = b.reshape(len(patches), -1) + _CELL_OF + (np.arange(len(patches)) * _K)[:, None]
+    h = np.bincount(idx.ravel(), weights=mag.ravel(), minlength=len(patches) * _K)
+    h = h.reshape(len(patches), _K)
+    n = np.linalg.norm(h, axis=1, keepdims=True)
+    h = np.minimum(h / np.maximum(n, 1e-6), 0.2)
+    return h / np.maximum(np.linalg.norm(h, axis=1, keepdims=True), 1e-6)
+
+
+def canonical_similarity(points: np.ndarray) -> np.ndarray:
+    """(2, 3) similarity taking the face's ``ANCHOR`` points onto the canonical frame."""
     src = np.asarray(points, dtype=np.float64)[list(ANCHOR)]
-    m = fit_similarity(src, _CANON_PTS[list(ANCHOR)])
+    return fit_similarity(src, _CANON_PTS[list(ANCHOR)])
+
+
+def _describe(frame: np.ndarray, m: np.ndarray) -> tuple[np.ndarray, float]:
+    """(P, DIM) part descriptors (rows in :data:`NAMES` order) and the lip contrast of the
+    face that ``m`` maps to the canonical frame (see :func:`part_descriptors`,
+    :func:`lip_contrast`)."""
     frame = np.asarray(frame)
     if frame.ndim == 2:
         frame = cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR)
     canon = cv2.warpAffine(
         np.ascontiguousarray(frame[..., :3]), m, (CANON, CANON), flags=cv2.INTER_LINEAR
     )
-    lab = cv2.cvtColor(canon, cv2.COLOR_BGR2LAB).astype(np.float32)
-    out = {}
-    for name, (x0, y0, x1, y1) in BOXES.items():
-        patch = cv2.resize(lab[y0:y1, x0:x1], (SIZE, SIZE), interpolation=cv2.INTER_AREA)
-        colour = patch.reshape(-1, 3).mean(axis=0) / 100.0
-        out[name] = np.concatenate([_hog(patch[..., 0]), colour])
-    return out
+    lab = cv2.cvtColor(canon, cv2.COLOR_BGR2LAB)
+    light = np.ascontiguousarray(lab[..., 0])
+    patches = np.stack(
+        [cv2.resize(light[y0:y1, x0:x1], (SIZE, SIZE), interpolation=cv2.INTER_AREA)
+         for x0, y0, x1, y1 in _BOX]
+    ).astype(np.float32)  # fmt: skip
+    ii = cv2.integral(lab)  # (CANON + 1, CANON + 1, 3) box sums
+    x0, y0, x1, y1 = _BOX.T
+    sums = ii[y1, x1] - ii[y0, x1] - ii[y1, x0] + ii[y0, x0]
+    colour = sums / (((x1 - x0) * (y1 - y0))[:, None] * 100.0)
+    a = lab[..., 1]
+    mx0, my0, mx1, my1 = BOXES["mouth"]
+    cheeks = [a[b[1] : b[3], b[0] : b[2]].ravel() for b in (BOXES["jaw_right"], BOXES["jaw_left"])]
+    lips = float(np.percentile(a[my0:my1, mx0:mx1], 90)) - float(np.median(np.concatenate(cheeks)))
+    return np.hstack([_hogs(patches), colour]), lips
+
+
+def part_descriptors(frame: np.ndarray, points: np.ndarray, m=None) -> dict[str, np.ndarray]:
+    """Per part, the (DIM,) descriptor of the face in ``frame`` whose 68 points are
+    ``points``: orientation histogram, then the mean L, a, b divided by 100. ``m`` is
+    :func:`canonical_similarity` of the points when already known."""
+    d = _describe(frame, canonical_similarity(points) if m is None else m)[0]
+    return dict(zip(NAMES, d, strict=True))
+
+
+def lip_contrast(frame: np.ndarray, points: np.ndarray) -> float:
+    """How much redder the mouth box is than the cheeks: the 90th percentile of Lab a* in
+    the canonical mouth box minus the median a* of the two cheek (jaw) boxes. 8-22 on the
+    shared clips' faces; a patch of skin over the mouth takes it to 0-13, under 0.6 times
+    the track's own median in most covered frames measured (``tssw bench tracking``)."""
+    return _describe(frame, canonical_similarity(points))[1]
 
 
 def descriptor_distance(a: np.ndarray, b: np.ndarray) -> float:
     """Orientation-histogram distance plus 3x the colour distance (Lab / 100)."""
-    k = CELL * CELL * 9
-    return float(np.linalg.norm(a[:k] - b[:k]) + 3.0 * np.linalg.norm(a[k:] - b[k:]))
-
-
-def _distances(d: np.ndarray, mem: np.ndarray) -> np.ndarray:
-    """:func:`descriptor_distance` of ``d`` to each row of ``mem`` (n, D) at once."""
-    k = CELL * CELL * 9
-    diff = mem - d
-    return np.linalg.norm(diff[:, :k], axis=1) + 3.0 * np.linalg.norm(diff[:, k:], axis=1)
-
-
-class _Part:
-    """A ring buffer of remembered descriptors (with their frames) and accepted distances."""
-
-    def __init__(self, memory: int, history: int):
-        self.desc = np.zeros((memory, CELL * CELL * 9 + 3))
-        self.frames = np.full(memory, -(10**9))
-        self.n = 0  # descriptors stored so far (the buffer holds min(n, memory))
-        self.dists: deque = deque(maxlen=history)
-
-    def remember(self, frame: int, d: np.ndarray) -> None:
-        # The first KEEP descriptors (the track's start) stay; later ones replace each other.
-        m = len(self.frames)
-        i = self.n if self.n < m else KEEP + (self.n - KEEP) % (m - KEEP)
-        self.desc[i], self.frames[i] = d, frame
-        self.n += 1
-
-    def distances(self, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Distances of ``d`` to the stored descriptors, and their frames."""
-        m = min(self.n, len(self.frames))
-        return _distances(d, self.desc[:m]), self.frames[:m]
+    return float(np.linalg.norm(a[:_K] - b[:_K]) + 3.0 * np.linalg.norm(a[_K:] - b[_K:]))
 
 
 class RegionAppearance:
     """One track's memory of how its face parts look, and the per-point confidence.
 
-    A part's distance ``d`` (to its nearest remembered descriptor) is divided by the part's
-    typical distance (the median over its accepted frames, at least ``typical_floor``):
-    ``r = d / typical``. A change that touches the whole face (a nod, motion blur, a light
-    switched on) raises every part's ``r``, so each is divided again by the median ``r``
-    over the parts (when above 1): ``q = r / max(median r, 1)``. The score is 1 up to
-    ``q = low`` and falls linearly to 0 at ``high`` (the eyes and brows allow more, for blinks and raised brows). On
-    the bundled GRID clip a talking mouth reaches ``q`` of about 1.6 and a cheek patch over
-    the mouth 4-6.
+    A part's distance ``d`` is to the nearest remembered descriptor of a frame where the
+    part had about the same shape (its points in the canonical frame within ``shape_tau``);
+    it is divided by the part's typical distance (the median over its accepted frames, at
+    least ``typical_floor``): ``r = d / typical``. A change that touches the whole face (a
+    nod, motion blur, a light switched on) raises every part's ``r``, so each is divided
+    again by the median ``r`` over the parts (when above 1): ``q = r / max(median r, 1)``.
+    The score is 1 up to ``q = low`` and falls linearly to 0 at ``high`` (the eyes and brows
+    allow more, for blinks and raised brows). A part whose shape was never seen is trusted
+    and remembered. The mouth's score is also at most its lip score: the lip contrast
+    (:func:`lip_contrast`) over the track's median, 0 at ``lip_ramp[0]``, 1 at
+    ``lip_ramp[1]``: fingers, a cup or a microphone hide the lips' red whatever the mouth's
+    shape. Measured by ``tssw bench tracking``.
 
     Parameters
     ----------
@@ -185,7 +206,16 @@ class RegionAppearance:
     typical_floor : float
         The smallest typical distance a part is given (a still face's spread is tiny).
     memory : int
-        Descriptors remembered per part.
+        Descriptors remembered per part; when full, a new one replaces the remembered one
+        of the most similar shape (the first ``KEEP`` stay).
+    shape_tau : float
+        RMS distance of a part's canonical points (pixels, 64 between the outer eye
+        corners) under which two frames count as the same shape.
+    lip_ramp : (float, float)
+        See above.
+    lip_min : float
+        Tracks whose median lip contrast is below this do not use the lip cue (pale lips,
+        a grey picture).
     """
 
     def __init__(
@@ -197,19 +227,37 @@ class RegionAppearance:
         eye_low: float = 4.0,
         eye_high: float = 5.5,
         typical_floor: float = 0.12,
-        memory: int = 40,
+        memory: int = 64,
+        shape_tau: float = 3.0,
+        lip_ramp: tuple[float, float] = (0.5, 0.7),
+        lip_min: float = 4.0,
     ):
         self.warmup, self.skip = int(warmup), int(skip)
-        self.ramp = (float(low), float(high))
-        self.eye_ramp = (float(eye_low), float(eye_high))
+        eyes = np.array([n.startswith(("eye", "brow")) for n in NAMES])
+        self.lo = np.where(eyes, float(eye_low), float(low))
+        self.hi = np.where(eyes, float(eye_high), float(high))
         self.typical_floor = float(typical_floor)
-        self.parts = {name: _Part(memory, 200) for name in PARTS}
+        self.shape_tau = float(shape_tau)
+        self.lip_ramp = (float(lip_ramp[0]), float(lip_ramp[1]))
+        self.lip_min = float(lip_min)
+        m = int(memory)
+        self.desc = np.zeros((_NP, m, DIM))
+        self.shape = np.zeros((_NP, m, _MAXPTS, 2))
+        self.frames = np.full((_NP, m), -(10**9))
+        self.count = np.zeros(_NP, dtype=np.int64)
+        self.dists = [deque(maxlen=200) for _ in NAMES]
+        self.lips: deque = deque(maxlen=200)
+        self._typ = np.full(_NP, np.nan)
+        self._typ_lips = np.nan
         self.frame = -1
         self.last_scores: dict[str, float] = {}
         self.last_q: dict[str, float] = {}
+        self.last_lips = float("nan")
 
-    def _ramp(self, name: str) -> tuple[float, float]:
-        return self.eye_ramp if name.startswith(("eye", "brow")) else self.ramp
+    def _typicals(self) -> None:
+        """Refresh the medians (every few frames: they move slowly)."""
+        self._typ = np.array([np.median(d) if len(d) >= 3 else np.nan for d in self.dists])
+        self._typ_lips = float(np.median(self.lips)) if len(self.lips) >= 3 else np.nan
 
     def update(self, frame: np.ndarray, points: np.ndarray, confidence: float) -> np.ndarray:
         """Score this frame's parts; returns (68,) per-point confidence, at most
@@ -219,34 +267,56 @@ class RegionAppearance:
         pts = np.asarray(points, dtype=np.float64)
         if confidence <= 0 or not np.isfinite(pts).all():
             return out
-        desc = part_descriptors(frame, pts)
-        dist, ratio, near = {}, {}, {}
-        for name, d in desc.items():
-            part = self.parts[name]
-            all_d, frames = part.distances(d)
-            near[name] = float(all_d.min()) if len(all_d) else 1e9
-            old = all_d[self.frame - frames >= self.skip]
-            if len(old):
-                dist[name] = float(old.min())
-                typ = float(np.median(part.dists)) if len(part.dists) >= 3 else dist[name]
-                ratio[name] = dist[name] / max(typ, self.typical_floor)
-        trust = self.frame < self.warmup or len(ratio) < len(desc)
-        g = max(float(np.median(list(ratio.values()))), 1.0) if ratio else 1.0
-        for name, d in desc.items():
-            part = self.parts[name]
-            score = 1.0
-            if not trust:
-                lo, hi = self._ramp(name)
-                self.last_q[name] = ratio[name] / g
-                score = float(np.clip((hi - ratio[name] / g) / (hi - lo), 0.0, 1.0))
-            self.last_scores[name] = score
-            out[list(PARTS[name])] = min(confidence, score)
-            # Learn only from frames that look like the part on their own (not only after
-            # a whole-face change was divided out), so an occluder is never learnt.
-            raw_ok = trust or ratio[name] < self._ramp(name)[0]
-            if score >= 0.8 and confidence >= 0.5 and raw_ok:
-                if name in dist:
-                    part.dists.append(dist[name])
-                if near[name] > 0.05:  # keep variety, not copies of a still face
-                    part.remember(self.frame, d)
+        if self.frame % 8 == 0 or self.frame < self.warmup + 8:
+            self._typicals()
+        m = canonical_similarity(pts)
+        canon = pts @ m[:, :2].T + m[:, 2]
+        shape = canon[_PIDX]  # (P, MAXPTS, 2)
+        desc, lips = _describe(frame, m)
+        mm = self.desc.shape[1]
+        valid = np.arange(mm)[None, :] < self.count[:, None]  # (P, M)
+        diff = self.desc - desc[:, None, :]
+        app = np.linalg.norm(diff[..., :_K], axis=2) + 3.0 * np.linalg.norm(diff[..., _K:], axis=2)
+        sq = ((self.shape - shape[:, None]) ** 2).sum(axis=3)  # (P, M, MAXPTS)
+        sh = np.sqrt((sq * _PMASK[:, None, :]).sum(axis=2) / _NPTS[:, None])
+        ok = valid & (self.frame - self.frames >= self.skip) & (sh < self.shape_tau)
+        has = ok.any(axis=1)
+        dist = np.where(ok, app, np.inf).min(axis=1)
+        near = np.where(valid, app, np.inf).min(axis=1)
+        near_shape = np.where(valid, sh, np.inf).min(axis=1)
+        typ = np.where(np.isfinite(self._typ), self._typ, np.where(has, dist, 1.0))
+        ratio = np.where(has, dist / np.maximum(typ, self.typical_floor), 0.0)
+        trust = self.frame < self.warmup
+        g = max(float(np.median(ratio[has])), 1.0) if has.sum() >= 5 else 1.0
+        q = ratio / g
+        score = np.where(has & (not trust), np.clip((self.hi - q) / (self.hi - self.lo), 0, 1), 1.0)
+        j = NAMES.index("mouth")
+        if not trust and np.isfinite(self._typ_lips) and self._typ_lips >= self.lip_min:
+            lo, hi = self.lip_ramp
+            score[j] = min(score[j], float(np.clip((lips / self._typ_lips - lo) / (hi - lo), 0, 1)))
+        self.last_scores = dict(zip(NAMES, score.tolist(), strict=True))
+        self.last_q = {n: float(v) for n, v, h in zip(NAMES, q, has, strict=True) if h}
+        self.last_lips = lips
+        out = np.minimum(out, score[_PART_OF])
+        # Learn only from frames that look like the part on their own (not only after a
+        # whole-face change was divided out), so an occluder is never learnt.
+        learn = (score >= 0.8) & (~has | (ratio < self.lo)) & (confidence >= 0.5)
+        for i in np.flatnonzero(learn):
+            if has[i]:
+                self.dists[i].append(float(dist[i]))
+            if near[i] > 0.15 or near_shape[i] >= 0.5 * self.shape_tau:
+                self._remember(i, desc[i], shape[i], sh[i])
+        if learn[j]:
+            self.lips.append(lips)
         return out
+
+    def _remember(self, i: int, d: np.ndarray, shape: np.ndarray, sh: np.ndarray) -> None:
+        # When full, replace the entry of the most similar shape (never one of the first
+        # KEEP): the memory keeps the variety of shapes the track has shown.
+        m = self.desc.shape[1]
+        if self.count[i] < m:
+            k = int(self.count[i])
+            self.count[i] += 1
+        else:
+            k = KEEP + int(np.argmin(sh[KEEP:]))
+        self.desc[i, k], self.shape[i, k], self.frames[i, k] = d, shape, self.frame

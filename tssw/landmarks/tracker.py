@@ -362,9 +362,11 @@ class FaceTracker:
             if old is not None:
                 tr.gallery, tr.appearance = old.gallery, old.appearance
             if self.identity and tid == self.track_id:
-                if desc is None:  # the chosen track starts: who it is
-                    desc = self._descriptor(frame, index, face)
-                tr.gallery.add(desc)
+                tr.gallery.stats = self.stats
+                if desc is not None:
+                    tr.gallery.add(desc)
+                elif not tr.gallery:  # the chosen track starts: who it is, computed when asked
+                    tr.gallery.defer(frame, face.points)
                 tr.verified = index
             live.append(tr)
 

@@ -88,24 +88,59 @@ def distance(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.linalg.norm(np.asarray(a) - np.asarray(b)))
 
 
+def face_crop(image: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The neighbourhood of a face :func:`face_descriptor` reads, copied, and the points in
+    it: keep these to compute the descriptor later, without the frame."""
+    pts = np.asarray(points, dtype=np.float64)
+    h, w = np.asarray(image).shape[:2]
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    m = 0.8 * float((hi - lo).max()) + 8
+    x0, y0 = int(max(lo[0] - m, 0)), int(max(lo[1] - m, 0))
+    x1, y1 = int(min(hi[0] + m, w)), int(min(hi[1] + m, h))
+    return np.array(image[y0:y1, x0:x1]), pts - (x0, y0)
+
+
 class Gallery:
     """A few descriptors of one person: the first, and later ones that add variety.
+
+    The first descriptor can be deferred (:meth:`defer`): the face's crop is kept and the
+    descriptor computed only when the gallery is first asked, so a track that is never
+    lost and never near another face costs no descriptor at all.
 
     Parameters
     ----------
     size : int
         At most this many descriptors (the first is kept, the oldest other one goes).
+    stats : dict or None
+        When given, ``stats["descriptors"]`` counts the descriptors computed here.
     """
 
-    def __init__(self, size: int = 8):
+    def __init__(self, size: int = 8, stats: dict | None = None):
         self.size = int(size)
         self.items: list[np.ndarray] = []
+        self.pending = None
+        self.stats = stats
 
     def __bool__(self) -> bool:
-        return bool(self.items)
+        return bool(self.items) or self.pending is not None
+
+    def defer(self, image: np.ndarray, points: np.ndarray) -> None:
+        """Remember the face (a crop of ``image`` around ``points``) for a first descriptor
+        computed on demand."""
+        if not self.items:
+            self.pending = face_crop(image, points)
+
+    def _resolve(self) -> None:
+        if self.pending is not None:
+            crop, pts = self.pending
+            self.pending = None
+            self.items.insert(0, face_descriptor(crop, pts))
+            if self.stats is not None:
+                self.stats["descriptors"] = self.stats.get("descriptors", 0) + 1
 
     def distance(self, d: np.ndarray) -> float:
         """Distance of ``d`` to the nearest descriptor kept (inf when empty)."""
+        self._resolve()
         if not self.items:
             return float("inf")
         return float(np.linalg.norm(np.asarray(self.items) - d, axis=1).min())
@@ -113,6 +148,7 @@ class Gallery:
     def add(self, d: np.ndarray) -> None:
         """Keep ``d`` when it is surely this person (< 0.5 from the gallery) and not a
         near-duplicate (> 0.15 from every descriptor kept); the first one is always kept."""
+        self._resolve()
         if not self.items:
             self.items.append(np.asarray(d, dtype=np.float64))
             return
