@@ -34,3 +34,12 @@ def test_quick_bench_reports_speed_accuracy_and_jitter(capsys):
     assert jit["jitter_one_euro_px"] < jit["jitter_raw_px"]
     out = capsys.readouterr().out
     assert "Speed with tracking" in out and "Accuracy" in out and "Jitter" in out
+
+
+def test_tracking_bench_without_data_says_so(tmp_path, capsys):
+    from tssw.bench import tracking
+
+    p = argparse.ArgumentParser()
+    tracking.add_arguments(p)
+    assert "skipped" in tracking.run(p.parse_args(["--quick", f"--data={tmp_path}"]))
+    assert "no benchmark data" in capsys.readouterr().out

@@ -166,7 +166,9 @@ def test_hand_over_the_mouth_lowers_the_mouth_confidence_only(detector):
     clean = list(FaceTracker(detector).track(sample_frames()))
     span = range(30, 50)
     frames = _occluded(sample_frames(), [r.points for r in clean], span)
-    res = list(FaceTracker(detector).track(frames))
+    tracker = FaceTracker(detector)
+    res = list(tracker.track(frames))
+    assert tracker.stats["cuts"] == []  # a hand coming in is not a new shot
     pc = np.array([r.point_confidence for r in res])  # (T, 68)
     mouth = pc[:, list(REGIONS["mouth"])].min(axis=1)
     upper = pc[:, list(REGIONS["eyes"] + REGIONS["brows"] + REGIONS["nose"])].min(axis=1)

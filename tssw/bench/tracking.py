@@ -1,19 +1,19 @@
 """Tracking through losses, cuts, small faces and covered mouths: before and after, on real clips.
 
 "Before" is the tracker as it was (no identity, no finer-scale search, no re-detection
-every frame while the chosen face is lost, no cut detection, no per-point confidence),
-the same :class:`~tssw.landmarks.FaceTracker` with those parts switched off; "after" is
-the default. Printed per shared clip (``videos/`` of the data folder): frames with the
-face, re-acquisitions, cuts found, frames with low-confidence points (< 0.5), detector runs
-and tracking speed. Then cases built from the shared clips where the answer is known:
-clips concatenated (true cuts at the joins), a face moved into a 1080x1920 portrait frame
-at about 110 px and into a 640x360 frame at about 52 px (a dlib box of 52 px is a face
-about 60 px wide), a second person alone in the
-frame while the chosen one is away (does the track jump to them?), and a cheek patch of
-another face over the mouth (how many of those frames get a low mouth confidence, or a low
-eye or brow ("upper") confidence, how many
-clean frames get any low point). Speed on one 720p clip, pinned to one core, median of
-three runs, before and after.
+every frame while the chosen face is lost, no cut detection, no per-point confidence): the
+same :class:`~tssw.landmarks.FaceTracker` with those parts switched off, which gives the
+old tracker's output exactly on the shared clips. "After" is the default. Printed per
+shared clip (``videos/`` of the data folder): frames with the face, re-acquisitions, cuts
+found, frames with low-confidence points (< 0.5), detector runs, fine searches, identity
+descriptors and tracking speed. Then cases built from the shared clips where the answer is
+known: clips concatenated (the joins are the true cuts); a face moved into a 1080x1920
+portrait frame at about 110 px and into a 640x360 frame at a 52 px dlib box (a face about
+60 px wide); a second person alone in the frame while the chosen one is away (does the
+track jump to them?); a cheek patch of another face over the mouth (how many of those
+frames get a low mouth confidence, how many a low eye or brow ("upper") confidence, how
+many clean frames get any low point). Speed on one 720p clip pinned to one core: the
+median of three interleaved runs each, before and after, decoding excluded.
 """
 
 from __future__ import annotations

@@ -54,7 +54,7 @@ REGIONS = {
 CANON = 160  # canonical image side, pixels
 EYES_PX = 64.0  # outer-eye-corner distance in the canonical image
 CELL = 4  # cells per side of a part's box
-SIZE = 32  # a part's box is resampled to SIZE x SIZE
+SIZE = 24  # a part's box is resampled to SIZE x SIZE
 KEEP = 8  # a part's first descriptors, never forgotten
 
 _MEAN = mean_shape68()
@@ -227,7 +227,7 @@ class RegionAppearance:
         eye_low: float = 4.0,
         eye_high: float = 5.5,
         typical_floor: float = 0.12,
-        memory: int = 64,
+        memory: int = 32,
         shape_tau: float = 3.0,
         lip_ramp: tuple[float, float] = (0.5, 0.7),
         lip_min: float = 4.0,

@@ -10,7 +10,11 @@ jump than a static one. A camera's exposure step changes the histogram as much a
 between two similar shots (0.21-0.29 on the webcam clips, against 0.19 between two GRID
 speakers on the same blue background), but not the picture's layout: a jump whose 32x24
 gray thumbnails still correlate above ``same_layout`` (0.995 at those exposure steps, at
-most 0.97 across the shared clips' cuts) is not a cut. Frame 0 is never a cut.
+most 0.97 across the shared clips' cuts) is not a cut. Nor is a change confined to a small
+part of the picture, such as a hand or an object entering in front of the face: a cut
+changes (by more than 25 Lab units) at least 9% of a 40x30 colour thumbnail's pixels on
+every pair of the shared clips, an occluder popping over a GRID speaker's mouth 1.4-4.2%,
+so ``min_changed`` is 6%. Frame 0 is never a cut.
 """
 
 from __future__ import annotations
@@ -25,13 +29,19 @@ THUMB_WIDTH = 160
 BINS = (16, 4, 4)
 
 
+def thumbnail(frame: np.ndarray) -> np.ndarray:
+    """The frame subsampled to about ``THUMB_WIDTH`` pixels wide (both cues read this): every
+    k-th pixel of every k-th row, which costs nothing next to an area resize of a large
+    frame and changes a histogram of the whole picture very little."""
+    frame = np.asarray(frame)
+    k = frame.shape[1] // THUMB_WIDTH
+    return np.ascontiguousarray(frame[::k, ::k]) if k > 1 else frame
+
+
 def frame_histogram(frame: np.ndarray) -> np.ndarray:
     """(H, W, 3) uint8 BGR (or (H, W) gray) frame -> (16 * 4 * 4,) float32 HSV histogram,
     summing to 1 (gray frames use the value channel only)."""
-    frame = np.asarray(frame)
-    h, w = frame.shape[:2]
-    f = THUMB_WIDTH / w if w > THUMB_WIDTH else 1.0
-    small = cv2.resize(frame, None, fx=f, fy=f, interpolation=cv2.INTER_AREA) if f < 1 else frame
+    small = thumbnail(frame)
     if small.ndim == 2:
         small = cv2.cvtColor(small, cv2.COLOR_GRAY2BGR)
     hsv = cv2.cvtColor(np.ascontiguousarray(small[..., :3]), cv2.COLOR_BGR2HSV)
@@ -50,6 +60,20 @@ def layout(frame: np.ndarray) -> np.ndarray:
     t = cv2.resize(g, (32, 24), interpolation=cv2.INTER_AREA).astype(np.float64)
     t -= t.mean()
     return t / (np.linalg.norm(t) + 1e-9)
+
+
+def colour_thumb(frame: np.ndarray) -> np.ndarray:
+    """(30, 40, 3) float32 Lab thumbnail (gray frames as gray)."""
+    frame = np.asarray(frame)
+    if frame.ndim == 2:
+        frame = cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR)
+    t = cv2.resize(np.ascontiguousarray(frame[..., :3]), (40, 30), interpolation=cv2.INTER_AREA)
+    return cv2.cvtColor(t, cv2.COLOR_BGR2LAB).astype(np.float32)
+
+
+def changed_fraction(a: np.ndarray, b: np.ndarray, step: float = 25.0) -> float:
+    """Fraction of two :func:`colour_thumb` pixels that differ by more than ``step``."""
+    return float((np.linalg.norm(a - b, axis=2) > step).mean())
 
 
 def histogram_distance(a: np.ndarray, b: np.ndarray) -> float:
@@ -72,13 +96,21 @@ class ShotDetector:
     same_layout : float
         A jump whose layouts (:func:`layout`) correlate above this is a change of exposure
         or white balance, not a cut.
+    min_changed : float
+        A cut changes at least this fraction of the picture (:func:`changed_fraction`).
     """
 
     def __init__(
-        self, floor: float = 0.15, ratio: float = 4.0, window: int = 25, same_layout: float = 0.98
+        self,
+        floor: float = 0.15,
+        ratio: float = 4.0,
+        window: int = 25,
+        same_layout: float = 0.98,
+        min_changed: float = 0.06,
     ):
         self.floor = float(floor)
         self.same_layout = float(same_layout)
+        self.min_changed = float(min_changed)
         self.ratio = float(ratio)
         self.window = int(window)
         self.reset()
@@ -98,13 +130,18 @@ class ShotDetector:
     def update(self, frame: np.ndarray) -> bool:
         """Feed the next frame; True when it starts a new shot (never for the first frame)."""
         self.index += 1
-        hist, lay = frame_histogram(frame), layout(frame)
-        prev, self._prev = self._prev, (hist, lay)
+        small = thumbnail(frame)
+        cur = frame_histogram(small), layout(small), colour_thumb(small)
+        prev, self._prev = self._prev, cur
         if prev is None:
             return False
-        d = histogram_distance(prev[0], hist)
+        d = histogram_distance(prev[0], cur[0])
         self.last_distance = d
-        if d > self.threshold() and float((prev[1] * lay).sum()) < self.same_layout:
+        if (
+            d > self.threshold()
+            and float((prev[1] * cur[1]).sum()) < self.same_layout
+            and changed_fraction(prev[2], cur[2]) > self.min_changed
+        ):
             self.cuts.append(self.index)
             self._recent.clear()  # the new shot's own statistics start now
             return True
