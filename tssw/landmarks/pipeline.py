@@ -49,7 +49,10 @@ def track_video(
             detector, every=every, track=track, filter=one_euro and dict(one_euro), fps=fps
         )
         video = VideoIdentity.from_info(info, path)
-        results = tracker.track(reader, progress=progress, cancel=cancel, total=info.frame_count)
+        seen: set = set()  # every track id the tracker had (to say which exist)
+        results = _noting(
+            tracker.track(reader, progress=progress, cancel=cancel, total=info.frame_count), seen
+        )
         meta = {
             "tool": "tssw landmarks",
             "detector": "dlib HOG frontal + shape_predictor_68_face_landmarks",
@@ -67,4 +70,12 @@ def track_video(
     seq.meta["identity_checks"] = st["descriptors"]
     seq.meta["refused_other_faces"] = st["refused"]
     seq.refresh_forehead()
+    seq.meta["tracks_seen"] = sorted(seen)
     return seq
+
+
+def _noting(results, seen: set):
+    """Pass the tracker's results on, collecting the ids of every face track in ``seen``."""
+    for r in results:
+        seen.update(int(k) for k in (getattr(r, "faces", None) or {}))
+        yield r

@@ -15,7 +15,7 @@ from PySide6.QtCore import QObject, Qt, Signal
 from PySide6.QtWidgets import QFileDialog, QMessageBox, QProgressDialog
 from superqt.utils import thread_worker
 
-from app.engine import clip_forehead, mode_kwargs
+from app.workers.engine import clip_forehead, mode_kwargs
 from tssw.errors import Cancelled, TsswError
 
 
@@ -51,6 +51,7 @@ def _render(path, out, spec, seq, frame_range, emitter, cancel):
             path, out, spec.mode, mode_kwargs(spec.mode, dict(spec.mode_params)),
             landmarks=tmp, method=spec.method, alpha=spec.alpha, beta=spec.beta,
             frame_range=frame_range, progress=emitter.progress.emit, cancel=cancel,
+            overwrite=True,  # the save dialog asked before replacing
         )  # fmt: skip
     finally:
         os.unlink(tmp)
