@@ -13,7 +13,9 @@ portrait frame at about 110 px and into a 640x360 frame at a 52 px dlib box (a f
 track jump to them?); a cheek patch of another face over the mouth (how many of those
 frames get a low mouth confidence, how many a low eye or brow ("upper") confidence, how
 many clean frames get any low point). Speed on one 720p clip pinned to one core: the
-median of three interleaved runs each, before and after, decoding excluded.
+median of three interleaved runs each, before and after, decoding excluded. All speeds
+are frames per second of this process's CPU time (``time.process_time``), which the other
+jobs sharing the machine do not inflate the way they inflate wall-clock time.
 """
 
 from __future__ import annotations
@@ -67,12 +69,12 @@ def _stream(path: str, limit: int | None, clock: dict):
         it = iter(reader)
         n = 0
         while limit is None or n < limit:
-            t = time.perf_counter()
+            t = time.process_time()
             try:
                 frame = next(it)
             except StopIteration:
                 return
-            clock["decode"] += time.perf_counter() - t
+            clock["decode"] += time.process_time() - t
             n += 1
             yield frame
 
@@ -83,14 +85,14 @@ def _run(detector, frames, keep: bool = True, **kw) -> dict:
     clock = {"decode": 0.0}
     if isinstance(frames, tuple):
         frames = _stream(*frames, clock)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     res = []
     for r in tracker.track(frames):
         if not keep:  # only what the counts need
             r = type(r)(r.index, r.points[:0], r.confidence, r.track_id, False, {},
                         None if r.point_confidence is None else r.point_confidence < LOW)  # fmt: skip
         res.append(r)
-    dt = time.perf_counter() - t0 - clock["decode"]
+    dt = time.process_time() - t0 - clock["decode"]
     found = np.array([r.track_id >= 0 for r in res])
     pc = np.array([r.point_confidence if r.point_confidence is not None else np.ones(68)
                    for r in res], dtype=np.float64)  # fmt: skip
@@ -354,7 +356,7 @@ def run(args) -> dict:
     print(
         f"\nSpeed on {os.path.relpath(sp_clip, videos)} ({speed['frames']} frames, tracking only, "
         f"median of runs): before {speed['before']:.1f} fps, after {speed['after']:.1f} fps "
-        f"({100 * (speed['ratio'] - 1):+.0f}%)"
+        f"({100 * (speed['ratio'] - 1):+.0f}%; CPU-time fps)"
     )
     return {
         "pinned": pinned,
