@@ -41,6 +41,9 @@ from tssw.landmarks.similarity import fit_similarity
 from tssw.temporal import identity as ident
 from tssw.temporal.shots import ShotDetector
 
+#: Lost tracks remembered (for their ids to come back), at most.
+MAX_LOST = 32
+
 NAN68 = np.full((68, 2), np.nan)
 NAN68.setflags(write=False)
 
@@ -239,11 +242,14 @@ class FaceTracker:
         if tr.confidence >= self.min_confidence:
             tr.center = c
 
-    @staticmethod
-    def _lose(tr: _Track, live: list, lost: dict) -> None:
+    def _lose(self, tr: _Track, live: list, lost: dict) -> None:
         lost.pop(tr.id, None)  # re-insert: dict order is the order of loss
         lost[tr.id] = tr
         live.remove(tr)
+        # Remember a bounded number of lost faces (a crowd passing by): the oldest go
+        # first, never the chosen one.
+        for k in [k for k in lost if k != self.track_id][: max(len(lost) - MAX_LOST, 0)]:
+            del lost[k]
 
     def _descriptor(self, frame, index: int, face) -> np.ndarray:
         """The face's identity descriptor; reused for the same box within a few frames
