@@ -80,6 +80,17 @@ def test_render_replaces_an_existing_file_only_with_overwrite(media, tmp_path, c
     assert sorted(os.listdir(tmp_path)) == ["cache", "existing.mp4"]
 
 
+def test_a_link_to_the_input_is_the_input(media, tmp_path, capsys):
+    clip = media / "clip.mp4"
+    before = clip.read_bytes()
+    (tmp_path / "soft.mp4").symlink_to(clip)
+    os.link(clip, tmp_path / "hard.mp4")
+    for name in ("soft.mp4", "hard.mp4"):
+        argv = ["render", str(clip), "-o", str(tmp_path / name), "-y", "--mode", "expression"]
+        assert "would overwrite the input" in _fails(capsys, argv)
+    assert clip.read_bytes() == before
+
+
 def test_render_never_writes_over_a_makeup_template_or_a_replacement_source(
     media, tmp_path, capsys
 ):
