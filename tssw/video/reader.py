@@ -16,6 +16,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from tssw.errors import VideoError
+from tssw.video.buffers import BIG_FRAME
 from tssw.video.info import VideoInfo, probe
 from tssw.video.probe import FrameIndex, build_index, decode_loop, open_container
 
@@ -93,7 +94,9 @@ class VideoReader:
         if start >= stop:
             return
         rot = self._index.rotation
-        frames = self._seek_decoder(start, "AUTO")
+        # Frame threads hold a decoded frame each: 48 MB more at 4K than slice threads.
+        big = self.info.width * self.info.height >= BIG_FRAME
+        frames = self._seek_decoder(start, "SLICE" if big else "AUTO")
         try:
             for i, frame in frames:
                 if i >= stop:

@@ -10,6 +10,7 @@ import threading
 
 from tssw.errors import Cancelled
 from tssw.video import open_video
+from tssw.video.buffers import MAX_DEPTH, queue_depth
 from tssw.video.writer import VideoWriter
 
 _END = object()
@@ -101,19 +102,28 @@ def transcode(
         }
 
 
-def read_ahead(frames, size: int = 8):
+def read_ahead(frames, size: int | None = None):
     """Run the generator ``frames`` on a thread; yield its items through a bounded queue.
 
     Decoding then overlaps the consumer's work. An exception in the producer is re-raised
     in the consumer; closing this generator stops the producer and joins its thread.
+    ``size`` items at most wait in the queue; None bounds it by bytes from the first
+    ``(index, frame)`` item (:func:`tssw.video.buffers.queue_depth`: 8 up to 1080p, 2 at 4K).
     """
-    q: queue.Queue = queue.Queue(maxsize=size)
+    q: queue.Queue = queue.Queue(maxsize=size or MAX_DEPTH)
     stop = threading.Event()
 
     def work():
+        limit = size
         try:
             for item in frames:
+                if limit is None:  # the first item: its size sets the depth
+                    frame = item[1] if isinstance(item, tuple) and len(item) > 1 else item
+                    limit = queue_depth(getattr(frame, "nbytes", 1))
                 while not stop.is_set():
+                    if limit < q.maxsize and q.qsize() >= limit:  # a big frame: fewer
+                        stop.wait(0.005)
+                        continue
                     try:
                         q.put(item, timeout=0.1)
                         break

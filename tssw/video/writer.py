@@ -21,6 +21,7 @@ import numpy as np
 from tssw import outputs
 from tssw.errors import OutputError, VideoError
 from tssw.video.audio import AudioCarrier
+from tssw.video.buffers import BIG_FRAME, queue_depth, return_large_buffers
 
 #: H.264 encoders in order of preference; the first one that opens is used.
 H264_ENCODERS = ("libx264", "libopenh264", "h264_nvenc", "h264_qsv", "h264_vaapi", "h264_mf")
@@ -60,7 +61,8 @@ class VideoWriter:
         Seconds of each frame (variable frame rate); frame ``i`` is shown at
         ``timestamps[i] - timestamps[0]``.
     threaded : bool
-        Encode on a worker thread (bounded queue of ``queue_size`` frames).
+        Encode on a worker thread (bounded queue of ``queue_size`` frames; None: by bytes,
+        :func:`tssw.video.buffers.queue_depth`, 8 frames up to 1080p, 2 at 4K).
     input_path : str, optional
         The video being edited: writing over it is refused, like ``audio_source``.
     overwrite : bool
@@ -84,7 +86,7 @@ class VideoWriter:
         preset: str = "medium",
         timestamps=None,
         threaded: bool = True,
-        queue_size: int = 8,
+        queue_size: int | None = None,
         input_path=None,
         keyframe_seconds: float = 1.0,
         overwrite: bool = False,
@@ -108,6 +110,7 @@ class VideoWriter:
         )
         self.timestamps = None if timestamps is None else np.asarray(timestamps, np.float64)
         self.temp_path = outputs.temp_path(self.path)
+        return_large_buffers()  # frame-sized buffers: unmapped when freed, no heap growth
         self.output_size = (self.width + self.width % 2, self.height + self.height % 2)
         self.frames_written = 0
         self._error: BaseException | None = None
@@ -129,6 +132,8 @@ class VideoWriter:
         self._queue: queue.Queue | None = None
         self._thread = None
         if threaded:
+            if queue_size is None:
+                queue_size = queue_depth(self.width * self.height * 3)
             self._queue = queue.Queue(maxsize=max(1, int(queue_size)))
             self._thread = threading.Thread(target=self._worker, name="tssw-encode", daemon=True)
             self._thread.start()
@@ -153,6 +158,8 @@ class VideoWriter:
             stream.codec_context.gop_size = gop
             if name == "libx264":
                 stream.options = {"crf": str(crf), "preset": preset, "keyint": str(gop)}
+                if w * h >= BIG_FRAME:  # 4K: x264's look-ahead frames are ~120 MB of RSS
+                    stream.options["x264-params"] = "rc-lookahead=5:sync-lookahead=0"
             self.encoder = name
             return stream
         raise VideoError(f"no H.264 encoder is available in this FFmpeg build ({last_error})")
