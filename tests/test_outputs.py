@@ -25,6 +25,10 @@ def media(tmp_path_factory):
     seq.mkdir()
     for i, f in enumerate(frames[:4], 1):
         cv2.imwrite(str(seq / f"img_{i:04d}.png"), f)
+    from tssw.landmarks import io
+    from tssw.pipeline import clip_landmarks
+
+    io.save_json(clip_landmarks(d / "clip.mp4", use_cache=False), str(d / "clip.json"))
     return d
 
 
@@ -70,14 +74,15 @@ def test_landmarks_output_must_be_json_or_csv_and_new(media, tmp_path, capsys, c
 def test_render_replaces_an_existing_file_only_with_overwrite(media, tmp_path, capsys, cache):
     out = tmp_path / "existing.mp4"
     out.write_bytes(b"keep me")
-    argv = ["render", str(media / "clip.mp4"), "-o", str(out), "--mode", "expression"]
+    argv = ["render", str(media / "clip.mp4"), "-o", str(out), "--mode", "expression",
+            "--landmarks", str(media / "clip.json")]  # fmt: skip
     msg = _fails(capsys, argv)
     assert msg.startswith("tssw render: error:") and "exists; add --overwrite" in msg
     assert out.read_bytes() == b"keep me"
     assert main([*argv, "--overwrite"]) == 0
     with open_video(out) as r:
         assert r.info.frame_count == 12
-    assert sorted(os.listdir(tmp_path)) == ["cache", "existing.mp4"]
+    assert os.listdir(tmp_path) == ["existing.mp4"]
 
 
 def test_a_link_to_the_input_is_the_input(media, tmp_path, capsys):
@@ -149,7 +154,11 @@ def test_disk_full_is_one_line_and_leaves_nothing(media, tmp_path, command):
     mp = tmp_path / "full"
     mp.mkdir()
     out = mp / ("out.mp4" if command == "render" else "lm.json")
-    extra = ["--mode", "expression"] if command == "render" else ["--quiet"]
+    extra = (
+        ["--mode", "expression", "--landmarks", media / "clip.json"]
+        if command == "render"
+        else ["--quiet"]
+    )
     res = run_in_tmpfs(
         mp, "size=8k", command, media / "clip.mp4", "-o", out, *extra,
         TSSW_CACHE=tmp_path / "cache",

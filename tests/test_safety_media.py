@@ -106,24 +106,24 @@ def test_cache_tells_apart_clips_with_the_same_first_mib(tmp_path, capsys, cache
     assert f"{cache}: 2 cached landmark files" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize(
-    "damage",
-    [
-        lambda e: e.write_text(e.read_text()[:100]),  # truncated
-        lambda e: e.write_text('{"format": "tssw-landmarks", "version": 1, "frames": "x"}'),
-        lambda e: e.write_bytes(b"\xff\xfe\x00garbage"),
-        lambda e: e.write_text(json.dumps({**json.loads(e.read_text()), "meta": []})),
-    ],
-)
-def test_a_damaged_cache_entry_is_recomputed(tmp_path, capsys, cache, damage):
-    clip = write_clip(tmp_path / "c.mp4", sample_frames(8))
+DAMAGES = [
+    lambda e: e.write_text(e.read_text()[:100]),  # truncated
+    lambda e: e.write_text('{"format": "tssw-landmarks", "version": 1, "frames": "x"}'),
+    lambda e: e.write_bytes(b"\xff\xfe\x00garbage"),
+    lambda e: e.write_text(json.dumps({**json.loads(e.read_text()), "meta": []})),
+]
+
+
+def test_a_damaged_cache_entry_is_recomputed(tmp_path, capsys, cache):
+    clip = write_clip(tmp_path / "c.mp4", sample_frames(4))
     code, err = _render(capsys, clip, tmp_path / "1.mp4")
     assert code == 0, err
     (entry,) = cache.glob("*.json")
-    damage(entry)
-    code, err = _render(capsys, clip, tmp_path / "2.mp4")
-    assert code == 0, err
-    assert json.loads(entry.read_text())["format"] == "tssw-landmarks"
+    for i, damage in enumerate(DAMAGES):  # each used to crash every render of the clip
+        damage(entry)
+        code, err = _render(capsys, clip, tmp_path / f"{i}.mp4", "-y")
+        assert code == 0, err
+        assert json.loads(entry.read_text())["format"] == "tssw-landmarks"
     assert main(["cache", "clear"]) == 0
     assert "removed 1 cached landmark files" in capsys.readouterr().out
     assert list(cache.iterdir()) == []

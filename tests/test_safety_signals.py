@@ -17,11 +17,15 @@ from tests._safety import env, one_line, run_tssw, tssw_cmd
 
 @pytest.fixture(scope="module")
 def clip(tmp_path_factory):
-    """The 75-frame sample as H.264, with its landmarks cached (so a render starts at once)."""
+    """The sample forwards then backwards (150 frames: a render of some seconds) as H.264,
+    and its landmarks (so a render starts writing at once)."""
     d = tmp_path_factory.mktemp("sig")
-    path = write_clip(d / "clip.mp4", sample_frames())
-    res = run_tssw("landmarks", path, "-o", d / "lm.json", "--quiet")
-    assert res.returncode == 0, res.stderr
+    frames = sample_frames()
+    path = write_clip(d / "clip.mp4", frames + frames[::-1])
+    from tssw.landmarks import io
+    from tssw.pipeline import clip_landmarks
+
+    io.save_json(clip_landmarks(path, use_cache=False), str(d / "lm.json"))
     return path, d / "lm.json"
 
 
@@ -38,7 +42,7 @@ def _wait_for_part(folder, proc, timeout=60.0):
     while time.monotonic() - t < timeout:
         parts = [n for n in os.listdir(folder) if n.endswith(".part")]
         if parts:
-            time.sleep(0.3)  # some frames into the encode
+            time.sleep(0.2)  # some frames into the encode
             return parts
         assert proc.poll() is None, proc.communicate()
         time.sleep(0.02)
@@ -67,7 +71,8 @@ def test_kill_9_leftover_is_removed_by_the_next_run_in_that_folder(clip, tmp_pat
     assert [n for n in os.listdir(folder)] == parts  # kill -9 cannot clean up
     # A foreign file that merely looks similar is never touched.
     (folder / ".notes.part").write_text("mine")
-    res = run_tssw("landmarks", clip[0], "-o", folder / "b.json", "--quiet", "--every", "75")
+    tiny = write_clip(tmp_path / "tiny.mp4", sample_frames(2))
+    res = run_tssw("landmarks", tiny, "-o", folder / "b.json", "--quiet")
     assert res.returncode == 0, res.stderr
     assert sorted(os.listdir(folder)) == [".notes.part", "b.json"]
 
