@@ -68,11 +68,26 @@ def run(args) -> int:
         found = ", ".join(map(str, seen)) if seen else "none (no face was found)"
         raise TsswError(f"track {args.track} does not exist in {args.video}; tracks found: {found}")
     (save_csv if out.lower().endswith(".csv") else save_json)(seq, out)
-    found = int(seq.found.sum())
-    print(
-        f"{args.output}: {len(seq)} frames, face in {found} "
-        f"({len(seq) - found} without), track {args.track}, "
-        f"{seq.meta.get('detections')} detector runs",
-        file=sys.stderr,
-    )
+    print(summary(seq, args.output, args.track), file=sys.stderr)
     return 0
+
+
+def summary(seq, name: str, track: int = 0, low: float = 0.5) -> str:
+    """One line per clip: frames with the face, lost, re-acquisitions, cuts, and frames
+    where some point's confidence is below ``low`` (a covered part of the face)."""
+    found = seq.found
+    n_found = int(found.sum())
+    low_frames = int(((seq.point_confidence < low).any(axis=1) & found).sum())
+    cuts = ", ".join(str(k) for k in seq.cuts[:10]) + (" ..." if len(seq.cuts) > 10 else "")
+    from tssw.temporal import plan_track
+
+    fps = float(seq.video.fps) if getattr(seq, "video", None) and seq.video.fps else 25.0
+    plan = plan_track(found, fps, seq.cuts).report(found)
+    return (
+        f"{name}: {len(seq)} frames, face in {n_found} ({len(seq) - n_found} without), "
+        f"track {track}, {seq.meta.get('reacquisitions', 0)} re-acquisitions, "
+        f"{len(seq.cuts)} cuts{f' (at {cuts})' if seq.cuts else ''}, "
+        f"{low_frames} frames with low-confidence points, "
+        f"{seq.meta.get('detections')} detector runs; the render bridges {plan['bridged']}, "
+        f"fades {plan['faded']} and leaves {plan['lost']} without a face"
+    )
