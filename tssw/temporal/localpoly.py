@@ -20,6 +20,8 @@ cost is one small solve per frame and pattern plus one correlation per coordinat
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
@@ -182,7 +184,8 @@ def noise_sigma(x: np.ndarray) -> np.ndarray:
     """
     x = np.asarray(x, dtype=np.float64)
     d = np.abs(x[2:] - 2 * x[1:-1] + x[:-2])  # NaN where any sample is missing
-    with np.errstate(all="ignore"):
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a point never seen 3 frames running
         med = np.nanmedian(np.moveaxis(d, 1, 0).reshape(x.shape[1], -1), axis=1)
     sigma = med / (0.6745 * np.sqrt(6.0))
     return np.where(np.isfinite(sigma), sigma, 0.0)
