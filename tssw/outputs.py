@@ -14,7 +14,7 @@ through :func:`check_output` before any work and through :func:`atomic_output` (
   not longer than the file system allows;
 * the bytes go to ``.tssw-<host>-<pid>-<random>.<name>.part`` in the same folder, renamed
   over the output when complete and deleted on any exception, Ctrl-C or SIGTERM (the CLI
-  turns SIGTERM into :class:`Terminated`, a KeyboardInterrupt). A process killed outright
+  turns SIGTERM into :class:`Terminated`, a KeyboardInterrupt: :func:`handle_signals`). A process killed outright
   (kill -9, power loss) leaves its ``.part``; the next check in that folder deletes the
   ones whose process is gone.
 
@@ -54,19 +54,44 @@ class Terminated(KeyboardInterrupt):
     """SIGTERM arrived: unwinds like Ctrl-C (temporaries removed), exit code 143."""
 
 
-def handle_sigterm():
-    """Make SIGTERM raise :class:`Terminated` in the main thread (call from the CLI).
+_signals: list[int] = []  # signals received since handle_signals()
 
-    Returns the previous handler (for ``signal.signal``), or None off the main thread.
+
+def handle_signals() -> dict:
+    """Install the CLI's handlers in the main thread: SIGTERM raises :class:`Terminated`,
+    SIGINT raises KeyboardInterrupt as usual; both are remembered (:func:`signalled`), so
+    an error that a signal caused inside a library (FFmpeg's "immediate exit requested")
+    still counts as a cancel. Returns the previous handlers, for :func:`restore_signals`.
     """
+    _signals.clear()
 
-    def raise_terminated(signum, frame):
+    def on_term(signum, frame):
+        _signals.append(signum)
         raise Terminated()
 
+    def on_int(signum, frame):
+        _signals.append(signum)
+        raise KeyboardInterrupt()
+
+    previous = {}
     try:
-        return signal.signal(signal.SIGTERM, raise_terminated)
-    except ValueError:  # not the main thread: leave the default
-        return None
+        previous[signal.SIGTERM] = signal.signal(signal.SIGTERM, on_term)
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # not if ignored
+            previous[signal.SIGINT] = signal.signal(signal.SIGINT, on_int)
+    except ValueError:  # not the main thread: leave the defaults
+        pass
+    return previous
+
+
+def restore_signals(previous: dict) -> None:
+    """Put back the handlers :func:`handle_signals` replaced."""
+    for signum, handler in previous.items():
+        signal.signal(signum, handler)
+
+
+def signalled() -> int | None:
+    """The first SIGINT/SIGTERM received since :func:`handle_signals`, or None."""
+    return _signals[0] if _signals else None
 
 
 def input_files(spec) -> list[str]:

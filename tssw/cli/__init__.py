@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import pkgutil
+import signal
 import sys
 
 from tssw.errors import TsswError
@@ -42,11 +43,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; return the process exit code."""
-    import signal
-
     from tssw import outputs
 
-    previous = outputs.handle_sigterm()
+    previous = outputs.handle_signals()
     command = "tssw"
     try:
         parser = build_parser()  # imports every command: Ctrl-C here is a cancel too
@@ -56,25 +55,31 @@ def main(argv: list[str] | None = None) -> int:
             return EXIT_USAGE
         command = f"tssw {args.command}"
         return int(args.func(args) or 0)
-    except outputs.Terminated:
-        print("\nterminated; nothing was written", file=sys.stderr)
-        return EXIT_TERMINATED
     except KeyboardInterrupt:
-        print("\ncancelled", file=sys.stderr)
-        return EXIT_CANCELLED
-    except TsswError as exc:
-        print(f"{command}: error: {exc}", file=sys.stderr)
-        return EXIT_FAILURE
-    except (FileNotFoundError, PermissionError, IsADirectoryError, ValueError) as exc:
-        print(f"{command}: error: {exc}", file=sys.stderr)
-        return EXIT_FAILURE
-    except OSError as exc:  # disk full, name too long, I/O error: one line
-        print(f"{command}: error: {outputs.describe_os_error(exc)}", file=sys.stderr)
+        return _stopped(outputs)
+    except (TsswError, ValueError, OSError) as exc:
+        if outputs.signalled():  # the error is what a Ctrl-C/SIGTERM did inside a library
+            return _stopped(outputs)
+        text = outputs.describe_os_error(exc) if _bare_os_error(exc) else str(exc)
+        print(f"{command}: error: {text}", file=sys.stderr)
         return EXIT_FAILURE
     finally:
         outputs.discard_all()
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        outputs.restore_signals(previous)
+
+
+def _bare_os_error(exc) -> bool:
+    """An OSError whose text needs :func:`tssw.outputs.describe_os_error` (disk full...)."""
+    plain = (FileNotFoundError, PermissionError, IsADirectoryError)
+    return isinstance(exc, OSError) and not isinstance(exc, plain + (TsswError,))
+
+
+def _stopped(outputs) -> int:
+    if outputs.signalled() == signal.SIGTERM:
+        print("\nterminated; nothing was written", file=sys.stderr)
+        return EXIT_TERMINATED
+    print("\ncancelled", file=sys.stderr)
+    return EXIT_CANCELLED
 
 
 if __name__ == "__main__":  # pragma: no cover
