@@ -104,6 +104,10 @@ def test_cache_tells_apart_clips_with_the_same_first_mib(tmp_path, capsys, cache
     assert abs(abs(xs[0] - xs[1]) - 64) < 4  # each clip got its own landmarks
     assert main(["cache"]) == 0
     assert f"{cache}: 2 cached landmark files" in capsys.readouterr().out
+    # --landmarks files are checked by the same whole-file hash: a's are refused for b
+    (entry_a,) = [e for e in entries if json.loads(e.read_text())["video"]["name"] == "a.avi"]
+    code, err = _render(capsys, clip_b, tmp_path / "x.mp4", "--landmarks", entry_a)
+    assert code == 1 and "content differs" in one_line(err)
 
 
 DAMAGES = [
