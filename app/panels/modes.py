@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 
+from PySide6.QtCore import Signal
 from PySide6.QtWidgets import (
     QButtonGroup,
     QCheckBox,
@@ -22,17 +23,27 @@ from PySide6.QtWidgets import (
 
 from app.panels._binding import bind, labeled_slider
 from app.project.model import MODES, Project
+from tssw.modes.shape import CONTROLS as SHAPE_CONTROLS
+from tssw.modes.shape import RANGE as SHAPE_RANGE
 
 LABELS = {
     "expression": "Expression",
     "beauty": "Beauty",
+    "shape": "Shape",
     "makeup": "Makeup",
     "replacement": "Replacement",
 }
 
 
 class ModePanel(QWidget):
-    """Radio buttons pick the mode; the stacked page below holds that mode's settings."""
+    """Radio buttons pick the mode; the stacked page below holds that mode's settings.
+
+    ``template_chosen(path)`` / ``source_chosen(path)``: a file picked in the dialogs; the
+    window checks it before the project takes it.
+    """
+
+    template_chosen = Signal(str)
+    source_chosen = Signal(str)
 
     def __init__(self, project: Project, parent=None) -> None:
         super().__init__(parent)
@@ -102,13 +113,42 @@ class ModePanel(QWidget):
         self.controls.setdefault("beauty", {})["subset"] = subset
         return page
 
+    def _page_shape(self) -> QWidget:
+        page = QWidget()
+        form = QFormLayout(page)
+        for name, label, plus in SHAPE_CONTROLS:
+            row = QWidget()
+            box = QHBoxLayout(row)
+            box.setContentsMargins(0, 0, 0, 0)
+            slider = labeled_slider(*SHAPE_RANGE)
+            slider.setObjectName(f"shape_{name}")
+            slider.setToolTip(f"+1: {plus}")
+            bind(
+                slider,
+                lambda n=name: float(self._param("shape", n)),
+                lambda v, n=name: self.project.set_mode_param(n, v, "shape"),
+                self.project.params_changed,
+            )
+            reset = QPushButton("reset")
+            reset.setObjectName(f"shape_{name}_reset")
+            reset.clicked.connect(
+                lambda _=False, n=name: self.project.set_mode_param(n, 0.0, "shape")
+            )
+            box.addWidget(slider, 1)
+            box.addWidget(reset)
+            form.addRow(label, row)
+            self.controls.setdefault("shape", {})[name] = slider
+        form.addRow(QLabel("Each control in [-1, 1]; settings that would fold the warp are "
+                           "limited."))  # fmt: skip
+        return page
+
     def _page_makeup(self) -> QWidget:
         page = QWidget()
         form = QFormLayout(page)
         self.template_label = QLabel()
         self.template_label.setWordWrap(True)
         choose = QPushButton("Choose template photo...")
-        choose.clicked.connect(self._choose_template)
+        choose.clicked.connect(self.choose_template)
         form.addRow("template", self.template_label)
         form.addRow("", choose)
         self._slider(form, "makeup", "detail", "skin detail", 0.0, 1.0)
@@ -126,7 +166,7 @@ class ModePanel(QWidget):
         self.source_label = QLabel()
         self.source_label.setWordWrap(True)
         choose = QPushButton("Choose source clip...")
-        choose.clicked.connect(self._choose_source)
+        choose.clicked.connect(self.choose_source)
         form.addRow("source", self.source_label)
         form.addRow("", choose)
         offset = QSpinBox()
@@ -154,16 +194,16 @@ class ModePanel(QWidget):
         self.template_label.setText(os.path.basename(t) if t else "none: drop a face photo")
         self.source_label.setText(os.path.basename(s) if s else "none: drop a video")
 
-    def _choose_template(self) -> None:
+    def choose_template(self) -> None:
         path, _ = QFileDialog.getOpenFileName(
             self, "Template photo", "", "Images (*.png *.jpg *.jpeg *.bmp)"
         )
         if path:
-            self.project.set_mode_param("template", path, "makeup")
+            self.template_chosen.emit(path)
 
-    def _choose_source(self) -> None:
+    def choose_source(self) -> None:
         path, _ = QFileDialog.getOpenFileName(
             self, "Source clip", "", "Videos (*.mp4 *.mov *.avi *.mpg *.mkv *.wmv)"
         )
         if path:
-            self.project.set_mode_param("source", path, "replacement")
+            self.source_chosen.emit(path)
