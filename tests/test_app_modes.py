@@ -114,3 +114,30 @@ def test_shape_panel_sliders_edit_the_preview_and_reset(qtbot, window):  # noqa:
     assert win.project.mode_params["shape"]["eyes"] == 0.0
     assert sliders["eyes"].value() == 0.0
     assert win.project.mode_params["shape"]["jaw"] == -0.6
+
+
+def test_shape_settings_survive_a_project_file(qapp, tmp_path):
+    from app.project import io as project_io
+    from app.project.model import Project
+    from app.project.schema import ProjectFileError
+    from tests.test_app_project_file import _project
+
+    p = _project()
+    p.set_mode("shape")
+    p.set_mode_param("eyes", 0.4)
+    p.set_mode_param("jaw", -0.75)
+    path = str(tmp_path / "work.json")
+    project_io.save(p, path)
+    q = Project()
+    q.set_clip(p.info)
+    project_io.apply(q, project_io.read(path))
+    assert q.mode == "shape"
+    assert (q.mode_params["shape"]["eyes"], q.mode_params["shape"]["jaw"]) == (0.4, -0.75)
+    # A value outside a control's range is refused with a one-line message.
+    from pathlib import Path
+
+    text = Path(path).read_text().replace('"jaw":-0.75', '"jaw":-7.5')
+    assert '"jaw":-7.5' in text
+    Path(path).write_text(text)
+    with pytest.raises(ProjectFileError, match="jaw"):
+        project_io.read(path)

@@ -29,6 +29,7 @@ from pydantic import (
     Field,
     StringConstraints,
     ValidationError,
+    create_model,
     field_validator,
     model_validator,
 )
@@ -36,6 +37,8 @@ from pydantic import (
 from tssw.errors import TsswError
 from tssw.modes import MODE_NAMES
 from tssw.modes.expression import C_MAX, C_MIN
+from tssw.modes.shape import CONTROL_NAMES as SHAPE_CONTROLS
+from tssw.modes.shape import RANGE as SHAPE_RANGE
 from tssw.warp import METHODS
 
 FORMAT = "tssw-studio-project"
@@ -101,6 +104,13 @@ class Makeup(_Strict):
     skin_only: bool = False
 
 
+ShapeValue = Annotated[float, Field(ge=SHAPE_RANGE[0], le=SHAPE_RANGE[1])]
+# One field per named control of tssw.modes.shape, each in [-1, 1], 0 by default.
+Shape = create_model(
+    "Shape", __base__=_Strict, **{name: (ShapeValue, 0.0) for name in SHAPE_CONTROLS}
+)
+
+
 class Replacement(_Strict):
     source: Path = ""
     offset: Annotated[int, Field(ge=-MAX_FRAMES, le=MAX_FRAMES)] = 0
@@ -112,6 +122,7 @@ class ModeParams(_Strict):
     beauty: Beauty = Beauty()
     makeup: Makeup = Makeup()
     replacement: Replacement = Replacement()
+    shape: Shape = Shape()
 
 
 class Document(_Strict):
