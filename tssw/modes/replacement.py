@@ -191,7 +191,7 @@ class ReplacementMode:
         pts = np.vstack([S, Q])
         pts = pts[np.isfinite(pts).all(axis=1)]
         lo, hi = pts.min(axis=0), pts.max(axis=0)
-        pad = 0.5 * (hi - lo).max()
+        pad = 0.3 * (hi - lo).max()  # the warper's ring sits 0.2 face sizes out
         x0, y0 = np.maximum(np.floor(lo - pad), 0).astype(int)
         x1, y1 = np.minimum(np.ceil(hi + pad), (W, H)).astype(int)
         aligned = frame.copy()
@@ -226,10 +226,11 @@ class ReplacementMode:
         crop = (slice(y0, y1), slice(x0, x1))
         lab_t = blending.to_lab(frame[crop])
         lab_s = blending.to_lab(warped[crop])
-        m = mask[crop] > 0
+        m = mask[crop]
         # Colour statistics (mean, spread of L, a, b) of both faces inside the seam.
-        now = np.stack([lab_t[m].mean(0), lab_t[m].std(0) + 1e-3,
-                        lab_s[m].mean(0), lab_s[m].std(0) + 1e-3])  # fmt: skip
+        mt, st = cv2.meanStdDev(lab_t, mask=m)
+        ms, ss = cv2.meanStdDev(lab_s, mask=m)
+        now = np.stack([mt.ravel(), st.ravel() + 1e-3, ms.ravel(), ss.ravel() + 1e-3])
         k = self.params.tone_smoothing
         fresh = self._stats is None or self._last_t is None or abs(t - self._last_t) > 1
         self._stats = now if fresh else (1 - k) * self._stats + k * now
@@ -239,11 +240,14 @@ class ReplacementMode:
         gain = np.clip(sd_t / sd_s, 0.7, 1.4)
         lab_s = (lab_s - mu_s) * gain + mu_t
         lab_s[..., 0] = np.clip(lab_s[..., 0], 0, 100)
-        src = warped.copy()
-        src[crop] = blending.from_lab(lab_s.astype(np.float32))
+        src = blending.from_lab(lab_s.astype(np.float32))
         width = np.ptp(Q68[pose.JAW, 0])
         edge = max(self.params.feather * width, 1.5)
-        return blending.poisson_blend(src, frame, mask, work_size=128, feather_px=edge)
+        # Blended on the face's box only (the mask lies inside it): no full-frame copies.
+        out = frame.copy()
+        out[crop] = blending.poisson_blend(src, frame[crop], mask[crop], work_size=96,
+                                           feather_px=edge)  # fmt: skip
+        return out
 
     def retiming(self) -> dict:
         """How the source was retimed: source-minus-target frame offsets over face frames."""
