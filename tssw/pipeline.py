@@ -328,6 +328,7 @@ def render(
     # End to end includes the encoder's tail (flushed at close).
     stats["seconds"] = time.perf_counter() - t_start
     stats["fps"] = stats["frames"] / max(stats["seconds"], 1e-9)
+    stats = {**getattr(mode, "report", dict)(), **stats}  # what the mode limited or noted
     stats["track"] = track
     stats["method"] = method
     stats["warnings"] = warnings
