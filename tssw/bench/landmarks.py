@@ -46,20 +46,21 @@ def _pin_one_core() -> str:
     return "not pinned (no sched_setaffinity)"
 
 
-def _timed_frames(path: str, limit: int | None, clock: dict):
-    """Yield frames from tssw.video, adding decode time to ``clock['decode']``."""
+def _timed_frames(path: str, limit: int | None, clock: dict, timer=time.perf_counter):
+    """Yield frames from tssw.video (one at a time: a long clip is never held in memory),
+    adding the decoding time (by ``timer``) to ``clock['decode']``."""
     from tssw.video import open_video
 
     with open_video(path) as reader:
         it = iter(reader)
         n = 0
         while limit is None or n < limit:
-            t = time.perf_counter()
+            t = timer()
             try:
                 frame = next(it)
             except StopIteration:
                 return
-            clock["decode"] += time.perf_counter() - t
+            clock["decode"] += timer() - t
             n += 1
             yield frame
 

@@ -61,22 +61,10 @@ def _frames(path: str, limit: int | None = None, size=None) -> list[np.ndarray]:
 
 
 def _stream(path: str, limit: int | None, clock: dict):
-    """Frames of ``path`` one at a time (a long clip is never held in memory), adding the
-    decoding time to ``clock['decode']``."""
-    from tssw.video import open_video
+    """Frames of ``path`` one at a time, adding the decoding CPU time to ``clock['decode']``."""
+    from tssw.bench.landmarks import _timed_frames
 
-    with open_video(path) as reader:
-        it = iter(reader)
-        n = 0
-        while limit is None or n < limit:
-            t = time.process_time()
-            try:
-                frame = next(it)
-            except StopIteration:
-                return
-            clock["decode"] += time.process_time() - t
-            n += 1
-            yield frame
+    return _timed_frames(path, limit, clock, timer=time.process_time)
 
 
 def _run(detector, frames, keep: bool = True, **kw) -> dict:
