@@ -29,6 +29,7 @@ from app.views.surfaces import SurfacePlots
 from app.views.timeline import Timeline
 from app.views.viewer import FrameViewer
 from app.window_files import IMAGE_EXT, VIDEO_EXT, FileActions
+from app.window_queue import QueueActions
 from app.workers.playback import Playback
 from app.workers.session import Session
 from tssw.errors import TsswError
@@ -55,7 +56,7 @@ AUTOSAVE_DELAY_MS = 3000
 DEFAULT_SIZE = (1500, 950)
 
 
-class MainWindow(FileActions, QMainWindow):
+class MainWindow(FileActions, QueueActions, QMainWindow):
     """TSSW Studio's window. ``quiet=True`` collects messages in ``self.messages`` instead
     of showing modal boxes (for tests and scripted runs)."""
 
@@ -80,6 +81,7 @@ class MainWindow(FileActions, QMainWindow):
         self.timeline = Timeline(p)
         self.curves = ClipCurves(p)
         self._docks()
+        self._queue_dock()
         self.actions = actions.install(self)
         self._status_bar()
         self._wire()
@@ -488,5 +490,6 @@ class MainWindow(FileActions, QMainWindow):
         s.setValue("geometry", self.saveGeometry())
         s.setValue("window_state", self.saveState())
         self.session.close()
+        self.render_queue.shutdown()
         self.autosaver.close()  # a clean exit: nothing to recover
         super().closeEvent(event)
