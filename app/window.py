@@ -450,7 +450,7 @@ class MainWindow(FileActions, QueueActions, QMainWindow):
             if default:
                 self.resize(*DEFAULT_SIZE)
             return
-        w, h = (DEFAULT_SIZE if default else (self.width(), self.height()))
+        w, h = DEFAULT_SIZE if default else (self.width(), self.height())
         w, h = min(w, avail.width() - 20), min(h, avail.height() - 40)
         self.resize(w, h)
         if default or not avail.contains(self.frameGeometry()):

@@ -97,7 +97,8 @@ class FileActions:
                 return self.use_template(path)
             self.notify("Cannot use this photo",
                         f"{os.path.basename(path)} is a photo: switch to makeup mode to use "
-                        "it as the template (the editor opens videos)")  # fmt: skip
+                        "it as the template, or open it with File > Open to edit the "
+                        "photo itself (a one-frame clip)")  # fmt: skip
             return False
         if ext == ".json":
             return self.open_project(path)
@@ -144,8 +145,12 @@ class FileActions:
             self.handle_drop(urls[0])
 
     def open_dialog(self) -> None:
-        exts = " ".join(f"*{e}" for e in VIDEO_EXT)
-        path, _ = QFileDialog.getOpenFileName(self, "Open video", "", f"Videos ({exts})")
+        videos = " ".join(f"*{e}" for e in VIDEO_EXT)
+        photos = " ".join(f"*{e}" for e in IMAGE_EXT)
+        path, _ = QFileDialog.getOpenFileName(
+            self, "Open video or photo", "",
+            f"Videos and photos ({videos} {photos});;Videos ({videos});;Photos ({photos})",
+        )  # fmt: skip
         if path:
             self.open_path(path)
 
@@ -163,10 +168,36 @@ class FileActions:
         except TsswError as exc:
             self.notify("Cannot open the project", str(exc))
             return False
+        clip = project_io.locate_clip(data, path)
+        if clip is None:
+            clip = self._relink(data["clip"]["path"])
+            if clip is None:
+                self.notify("Cannot open the project",
+                            f"its clip {data['clip']['path']} is missing")  # fmt: skip
+                return False
+        data["clip"]["path"] = clip
         if not self.maybe_save(f"opening {os.path.basename(path)}"):
             return False
         self._open_document(data, path)
         return True
+
+    def _relink(self, missing: str) -> str | None:
+        """Ask where a project's missing clip is now (None: the user gave up)."""
+        if self.quiet:
+            return None
+        buttons = QMessageBox.StandardButton
+        answer = QMessageBox.question(
+            self, "Clip not found",
+            f"The project's clip {missing} is missing. Find it?",
+            buttons.Yes | buttons.Cancel, buttons.Yes,
+        )  # fmt: skip
+        if answer != buttons.Yes:
+            return None
+        exts = " ".join(f"*{e}" for e in VIDEO_EXT + IMAGE_EXT)
+        found, _ = QFileDialog.getOpenFileName(
+            self, f"Find {os.path.basename(missing)}", "", f"Clips ({exts})"
+        )
+        return found or None
 
     def _open_document(self, data: dict, path: str | None, recovered: str | None = None):
         """Open the clip of the validated project ``data``, then apply ``data`` to it.

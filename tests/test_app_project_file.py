@@ -234,3 +234,23 @@ def test_hostile_project_from_the_menu_is_one_message(qtbot, window, tmp_path, v
         assert len(win.messages) == 1 and win.messages[0][0] == "Cannot open the project"
         assert not win.session.opening
         assert (win.project.mode, win.project.alpha, win.project.info) == before
+
+
+def test_moved_folder_finds_its_clip_by_the_relative_path(qapp, tmp_path):
+    from app.project.model import ClipInfo, Project
+
+    folder = tmp_path / "shoot"
+    folder.mkdir()
+    (folder / "clip.mp4").write_bytes(b"stand-in")
+    p = Project()
+    p.set_clip(ClipInfo(str(folder / "clip.mp4"), 64, 48, Fraction(25), N))
+    project_io.save(p, str(folder / "work.json"))
+    assert project_io.locate_clip(project_io.read(str(folder / "work.json")),
+                                  str(folder / "work.json")) == str(folder / "clip.mp4")  # fmt: skip
+    moved = tmp_path / "archive" / "shoot"
+    moved.parent.mkdir()
+    folder.rename(moved)
+    data = project_io.read(str(moved / "work.json"))
+    assert project_io.locate_clip(data, str(moved / "work.json")) == str(moved / "clip.mp4")
+    (moved / "clip.mp4").unlink()
+    assert project_io.locate_clip(data, str(moved / "work.json")) is None  # offer to relink

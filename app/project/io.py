@@ -32,9 +32,10 @@ def _points_from_json(rows: list, k: int) -> np.ndarray:
     return a
 
 
-def to_dict(project: Project, autosave: bool = False) -> dict:
+def to_dict(project: Project, autosave: bool = False, folder: str | None = None) -> dict:
     """The JSON-ready content of ``project``; an ``autosave`` also keeps where the project
-    was saved, so a recovered session saves back there."""
+    was saved, so a recovered session saves back there. With ``folder`` (the project
+    file's), the clip's path relative to it is stored too, so a moved folder still opens."""
     info = project.info
     if info is None:
         raise ProjectFileError("there is no clip open to save")
@@ -48,6 +49,7 @@ def to_dict(project: Project, autosave: bool = False) -> dict:
             "height": info.height,
             "fps": [info.fps.numerator, info.fps.denominator],
             "frame_count": info.frame_count,
+            "relative_path": None if folder is None else _relative(info.path, folder),
         },
         "current_frame": project.current_frame,
         "in_point": project.in_point,
@@ -107,9 +109,32 @@ def write_atomic(path: str, text: str) -> None:
         os.close(dir_fd)
 
 
+def _relative(path: str, folder: str) -> str | None:
+    try:
+        return os.path.relpath(os.path.abspath(path), os.path.abspath(folder))
+    except ValueError:  # another drive (Windows)
+        return None
+
+
 def save(project: Project, path: str, autosave: bool = False) -> None:
     """Write ``project`` to ``path`` atomically."""
-    write_atomic(path, json.dumps(to_dict(project, autosave), separators=(",", ":")))
+    folder = None if autosave else os.path.dirname(os.path.abspath(path))
+    doc = to_dict(project, autosave, folder)
+    write_atomic(path, json.dumps(doc, separators=(",", ":")))
+
+
+def locate_clip(data: dict, project_path: str | None) -> str | None:
+    """The clip of a read project: its stored path, else its path relative to the project
+    file (the folder was moved), else None (the caller offers to relink it)."""
+    clip = data["clip"]
+    if os.path.exists(clip["path"]):
+        return clip["path"]
+    rel = clip.get("relative_path")
+    if rel and project_path:
+        candidate = os.path.join(os.path.dirname(os.path.abspath(project_path)), rel)
+        if os.path.exists(candidate):
+            return os.path.normpath(candidate)
+    return None
 
 
 def read(path: str) -> dict:

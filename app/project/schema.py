@@ -9,7 +9,7 @@ all of the right type; anything else raises :class:`ProjectFileError` with one l
 Layout (``version`` 1)::
 
     format "tssw-studio-project", version 1,
-    clip {path, width, height, fps [num, den], frame_count},
+    clip {path, width, height, fps [num, den], frame_count, relative_path},
     current_frame, in_point, out_point, mode, mode_params {mode: {name: value}},
     alpha, beta, method, face_track (int or null), project_path (autosaves only),
     landmarks {"t": {points (68, 2), confidence}}, landmark_edits {"t": (68, 2)},
@@ -70,6 +70,7 @@ class Clip(_Strict):
     height: Annotated[int, Field(ge=1, le=MAX_SIDE)]
     fps: tuple[Annotated[int, Field(ge=1, le=1_000_000)], Annotated[int, Field(ge=1, le=1_000_000)]]
     frame_count: Annotated[int, Field(ge=1, le=MAX_FRAMES)]
+    relative_path: Path | None = None  # from the project file's folder (moved folders)
 
     @field_validator("path")
     @classmethod

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.workers.detector import shared_detector
+from app.workers.detector import shared_detector, still_detector
 from app.workers.engine import make_mode, open_clip, spec_clip
 from tssw.errors import TsswError
 from tssw.modes.base import warp_rows
@@ -76,7 +76,9 @@ def landmark_analysis(path: str, thumb_every: int | None = None):
     n = info.frame_count
     every = thumb_every or max(1, n // 60)
     scale = THUMB_HEIGHT / info.height
-    tracker = FaceTracker(shared_detector(), fps=float(info.fps))
+    # A still photo is a one-frame clip: detect with upsampling, as the makeup template is.
+    detector = still_detector() if n == 1 else shared_detector()
+    tracker = FaceTracker(detector, fps=float(info.fps))
     thumbs: list = []
 
     def frames():

@@ -42,3 +42,16 @@ def shared_detector() -> SharedDetector:
 def preload() -> None:
     """Load the detector now (call before the main window is shown)."""
     shared_detector()
+
+
+_still: SharedDetector | None = None
+
+
+def still_detector() -> SharedDetector:
+    """The detector for a still photo (a one-frame clip): upsampled once, as the makeup
+    template's, so the smaller faces of a photo are found (loaded on first use)."""
+    global _still
+    with _lock:
+        if _still is None:
+            _still = SharedDetector(upsample=1)
+        return _still
