@@ -13,7 +13,31 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="tssw-studio", description="TSSW Studio editor")
     parser.add_argument("path", nargs="?", help="video or project file (default: the sample)")
     parser.add_argument("--no-gl", action="store_true", help="never build the 3D view")
+    parser.add_argument("--debug", action="store_true",
+                        help="full Python traces of expected errors too")  # fmt: skip
     return parser.parse_args(argv)
+
+
+def install_error_hook(debug: bool = False) -> None:
+    """Errors that reach the event loop: an expected one (a bad file, a failed write: the
+    tool's own errors and OSError) is logged as one line, its trace only with ``--debug``;
+    anything else is a bug and keeps its full trace."""
+    import logging
+    import traceback
+
+    from tssw.errors import TsswError
+
+    logging.basicConfig(level=logging.DEBUG if debug else logging.WARNING,
+                        format="tssw-studio: %(levelname)s: %(message)s")  # fmt: skip
+    log = logging.getLogger("tssw-studio")
+
+    def hook(kind, value, tb) -> None:
+        if issubclass(kind, TsswError | OSError) and not debug:
+            log.error("%s", str(value).splitlines()[0] if str(value) else kind.__name__)
+        else:
+            log.error("%s", "".join(traceback.format_exception(kind, value, tb)).rstrip())
+
+    sys.excepthook = hook
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -25,6 +49,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from app.window import MainWindow
 
+    install_error_hook(args.debug)
     app = QApplication.instance() or QApplication([sys.argv[0]])
     app.setOrganizationName("TSSW")
     app.setApplicationName("TSSW Studio")

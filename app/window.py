@@ -56,6 +56,17 @@ AUTOSAVE_DELAY_MS = 3000
 DEFAULT_SIZE = (1500, 950)
 
 
+def _chosen_track(faces: dict, points: np.ndarray) -> int | None:
+    """The id among ``faces`` whose points are the followed face's ``points`` (68, 2)."""
+    best, best_d = None, 4.0  # px: the faces are unfiltered, the landmarks smoothed
+    for tid, pts in faces.items():
+        d = np.abs(np.asarray(pts) - points)
+        d = d[np.isfinite(d)]
+        if len(d) and d.mean() < best_d:
+            best, best_d = tid, d.mean()
+    return best
+
+
 class MainWindow(FileActions, QueueActions, QMainWindow):
     """TSSW Studio's window. ``quiet=True`` collects messages in ``self.messages`` instead
     of showing modal boxes (for tests and scripted runs)."""
@@ -174,6 +185,7 @@ class MainWindow(FileActions, QueueActions, QMainWindow):
         )
         v.set_editable(True, False)
         v.files_dropped.connect(lambda paths: self.handle_drop(paths[0]))
+        v.faces.picked.connect(self.pick_face)
         v.notice_clicked.connect(self._notice_clicked)
         s.input_missing.connect(self._input_missing)
         self.mode_panel.template_chosen.connect(self.use_template)
@@ -210,6 +222,13 @@ class MainWindow(FileActions, QueueActions, QMainWindow):
             self.surfaces.set_field(None)
             self.solver_panel.status.setText(f"no edit: {text}")
             self._overlays()
+
+    def pick_face(self, track_id: int) -> None:
+        """Edit face ``track_id`` (clicked in the viewer): the landmarks are analysed again
+        for it; the choice is saved with the project and used by the export."""
+        self.project.set_face_track(int(track_id))
+        self.session.start_analysis()
+        self.statusBar().showMessage(f"following face {track_id}: analysing its landmarks", 6000)
 
     def _notice_clicked(self) -> None:
         if self.project.mode == "makeup":
@@ -258,6 +277,7 @@ class MainWindow(FileActions, QueueActions, QMainWindow):
         fh = p.forehead_edits.get(t)
         if fh is None and fresh and len(r.Q) > 68:
             fh = r.Q[68:]
+        v.faces.set_faces(p.faces[t], _chosen_track(p.faces[t], p.detected[t]), p.confidence[t])
         v.overlays["landmarks"].set_points(lm)
         v.overlays["forehead"].set_points(fh)
         v.overlays["region"].set_points(lm, fh)

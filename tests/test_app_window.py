@@ -48,3 +48,27 @@ def test_window_sweep_and_default_size_stay_quiet(qapp, as_user):  # noqa: F811
     counts = sweep(qapp, win, viewer.viewport(), sizes, settle_s=0.01)
     worst = max(counts, key=lambda c: c[2])
     assert worst[2] <= MAX_RESIZES, f"{worst[2]} viewer resizes at window size {worst[:2]}"
+
+
+def test_expected_errors_are_one_line_and_bugs_keep_their_trace():
+    """An expected error reaching the event loop is one log line (``--debug``: the trace)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; import app.main as m; m.install_error_hook({debug});"
+        "from tssw.errors import TsswError\n"
+        "try:\n raise TsswError('clip.mp4: cannot decode frame 12')\n"
+        "except TsswError: sys.excepthook(*sys.exc_info())\n"
+        "try:\n raise KeyError('bug')\n"
+        "except KeyError: sys.excepthook(*sys.exc_info())\n"
+    )
+    plain = subprocess.run([sys.executable, "-c", code.format(debug=False)],
+                           capture_output=True, text=True, check=True)  # fmt: skip
+    lines = plain.stderr.splitlines()
+    assert lines[0] == "tssw-studio: ERROR: clip.mp4: cannot decode frame 12"
+    assert "Traceback" in lines[1] and "KeyError: 'bug'" in plain.stderr
+    assert plain.stderr.count("Traceback") == 1
+    debug = subprocess.run([sys.executable, "-c", code.format(debug=True)],
+                           capture_output=True, text=True, check=True)  # fmt: skip
+    assert debug.stderr.count("Traceback") == 2

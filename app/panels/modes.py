@@ -32,6 +32,14 @@ LABELS = {
 }
 
 
+TIPS = {
+    "expression": "Exaggerate or neutralize the expression of the mouth and chin.",
+    "beauty": "Move the face shape towards attractive faces of the training set.",
+    "makeup": "Transfer skin and makeup from a face photo (the template).",
+    "replacement": "Replace the face by the one of another clip (the source).",
+}
+
+
 class ModePanel(QWidget):
     """Radio buttons pick the mode; the stacked page below holds that mode's settings.
 
@@ -50,6 +58,7 @@ class ModePanel(QWidget):
         self.buttons = QButtonGroup(self)
         for i, mode in enumerate(MODES):
             button = QRadioButton(LABELS[mode])
+            button.setToolTip(TIPS[mode])
             button.setObjectName(f"mode_{mode}")
             self.buttons.addButton(button, i)
             picker.addWidget(button)
@@ -90,7 +99,11 @@ class ModePanel(QWidget):
     def _page_expression(self) -> QWidget:
         page = QWidget()
         form = QFormLayout(page)
-        self._slider(form, "expression", "c", "c (exaggerate > 1)", 0.1, 3.0)
+        c = self._slider(form, "expression", "c", "c (exaggerate > 1)", 0.1, 3.0)
+        c.setToolTip(
+            "c > 1 exaggerates the expression (mouth and chin), c < 1 calms it, "
+            "c = 1 leaves it unchanged."
+        )
         form.addRow(QLabel("c < 1 neutralizes the mouth and chin, c = 1 leaves them."))
         return page
 

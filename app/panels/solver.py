@@ -53,6 +53,18 @@ class SolverPanel(QWidget):
                 and self.method.setCurrentText(project.method)
             )
         )
+        self.alpha.setToolTip(
+            "alpha: how smooth the warp is in space. Higher: softer, wider "
+            "deformation; lower: follows each landmark more tightly."
+        )
+        self.beta.setToolTip(
+            "beta: how closely the warp follows the edited landmarks versus "
+            "the previous frame. Higher: sharper edit, more risk of flicker."
+        )
+        self.method.setToolTip(
+            "tssw: the paper's temporally smooth solver. The others are "
+            "research baselines (per-frame MBA, MLS, TPS) for comparison."
+        )
         form.addRow("alpha (smoothness)", self.alpha)
         form.addRow("beta (feature fit)", self.beta)
         form.addRow("method", self.method)

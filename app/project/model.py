@@ -68,6 +68,7 @@ class Project(QObject):
     range_changed = Signal()
     changed = Signal()
     modified_changed = Signal(bool)
+    face_track_changed = Signal()
 
     def __init__(self, parent: QObject | None = None) -> None:
         super().__init__(parent)
@@ -114,6 +115,8 @@ class Project(QObject):
         # Hand edits: frame -> (68, 2) corrected landmarks / (7, 2) forehead points.
         self.landmark_edits: dict[int, np.ndarray] = {}
         self.forehead_edits: dict[int, np.ndarray] = {}
+        # Every tracked face per frame, {track id: (68, 2) points} (the viewer outlines them).
+        self.faces: list[dict] = [{} for _ in range(n)]
         # Per-frame forehead points propagated by the engine (T, 7, 2), NaN where unknown.
         self.forehead = np.full((n, N_FOREHEAD, 2), np.nan)
 
@@ -184,6 +187,14 @@ class Project(QObject):
         """(7, 2) forehead points of frame ``t``: hand placement, else the propagated ones."""
         edit = self.forehead_edits.get(t)
         return edit if edit is not None else self.forehead[t]
+
+    def set_face_track(self, track_id: int | None) -> None:
+        """Follow face ``track_id`` (a tracker id; None: the tracker's choice). The session
+        re-runs the landmark analysis for it; the choice is saved with the project."""
+        if track_id != self.face_track:
+            self.face_track = track_id
+            self._touch()
+            self.face_track_changed.emit()
 
     # ---- time --------------------------------------------------------------------------
     def set_frame(self, t: int) -> None:

@@ -19,6 +19,7 @@ from PySide6.QtWidgets import (
     QLabel,
 )
 
+from app.views.faces import FacesOverlay
 from app.views.overlays import make_overlays
 
 VIEWS = ("edited", "original", "split")
@@ -115,6 +116,8 @@ class FrameViewer(QGraphicsView):
         self.overlays["landmarks"].drag_finished.connect(self.landmark_dragged)
         self.overlays["forehead"].drag_finished.connect(self.forehead_dragged)
         self.overlays["lattice"].setVisible(False)
+        self.faces = FacesOverlay()
+        scene.addItem(self.faces)
         # What the mode lacks, over the frame ("Drop a face photo here or click to choose").
         self.notice = QLabel(self)
         self.notice.setObjectName("viewer_notice")

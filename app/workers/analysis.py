@@ -59,13 +59,15 @@ def probe_clip(path: str):
     yield ("ok", info)
 
 
-def landmark_analysis(path: str, thumb_every: int | None = None):
+def landmark_analysis(path: str, thumb_every: int | None = None, track: int | None = None):
     """Track the face through ``path``; yields messages for the GUI thread.
 
     Yields
     ------
     ("thumb", t, (h, w, 3) uint8 BGR) : a thumbnail every ``thumb_every`` frames.
-    ("points", start, (k, 68, 2) float, (k,) float) : landmarks and confidences.
+    ("points", start, (k, 68, 2) float, (k,) float, faces) : landmarks and confidences of
+        the followed face (``track``: a track id; None: the tracker's choice), and ``faces``,
+        a list of k dicts {track id: (68, 2) points} of every face in those frames.
     ("progress", done, total)
     """
     import cv2
@@ -78,7 +80,7 @@ def landmark_analysis(path: str, thumb_every: int | None = None):
     scale = THUMB_HEIGHT / info.height
     # A still photo is a one-frame clip: detect with upsampling, as the makeup template is.
     detector = still_detector() if n == 1 else shared_detector()
-    tracker = FaceTracker(detector, fps=float(info.fps))
+    tracker = FaceTracker(detector, fps=float(info.fps), track=track)
     thumbs: list = []
 
     def frames():
@@ -89,7 +91,7 @@ def landmark_analysis(path: str, thumb_every: int | None = None):
                 )
             yield frame
 
-    pts, conf, start = [], [], 0
+    pts, conf, faces, start = [], [], [], 0
     try:
         for res in tracker.track(frames(), total=n):
             while thumbs:
@@ -97,12 +99,13 @@ def landmark_analysis(path: str, thumb_every: int | None = None):
                 yield ("thumb", t, img)
             pts.append(res.points)
             conf.append(res.confidence)
+            faces.append({int(k): np.asarray(v, float) for k, v in res.faces.items()})
             if len(pts) == CHUNK or res.index == n - 1:
-                yield ("points", start, np.array(pts), np.array(conf))
+                yield ("points", start, np.array(pts), np.array(conf), faces)
                 yield ("progress", res.index + 1, n)
-                start, pts, conf = res.index + 1, [], []
+                start, pts, conf, faces = res.index + 1, [], [], []
         if pts:
-            yield ("points", start, np.array(pts), np.array(conf))
+            yield ("points", start, np.array(pts), np.array(conf), faces)
     finally:
         reader.close()
 

@@ -190,9 +190,17 @@ class Session(QObject):
     # ---- landmark analysis ---------------------------------------------------------------
     def start_analysis(self) -> None:
         info = self.project.info
+        if self.analysis_worker is not None:
+            old, self.analysis_worker = self.analysis_worker, None
+            old.yielded.disconnect()
+            old.finished.disconnect()
+            old.quit()
+            wait_for(old)
         self.analysis_worker = start_generator(
             analysis.landmark_analysis,
             info.path,
+            None,
+            self.project.face_track,
             on_yield=self._on_analysis,
             on_error=lambda exc: self.message.emit("Landmark analysis failed", str(exc)),
             on_done=self._analysis_finished,
@@ -201,7 +209,8 @@ class Session(QObject):
     def _on_analysis(self, item) -> None:
         kind = item[0]
         if kind == "points":
-            _, start, pts, conf = item
+            _, start, pts, conf, faces = item
+            self.project.faces[start : start + len(faces)] = faces
             self.project.set_detected(start, pts, conf)
         elif kind == "thumb":
             self.thumbnail = item[1:]
