@@ -56,6 +56,16 @@ AUTOSAVE_DELAY_MS = 3000
 DEFAULT_SIZE = (1500, 950)
 
 
+def timecode(t: int, fps) -> str:
+    """Frame ``t`` (0-based) as HH:MM:SS:FF at ``fps`` (FF counts frames within the
+    second, at the rate rounded to a whole number, as editors show it)."""
+    per = max(1, round(float(fps)))
+    secs = int(t / float(fps))
+    ff = int(t - round(secs * float(fps))) if float(fps) else 0
+    ff = min(max(ff, 0), per - 1)
+    return f"{secs // 3600:02d}:{secs // 60 % 60:02d}:{secs % 60:02d}:{ff:02d}"
+
+
 def _chosen_track(faces: dict, points: np.ndarray) -> int | None:
     """The id among ``faces`` whose points are the followed face's ``points`` (68, 2)."""
     best, best_d = None, 4.0  # px: the faces are unfiltered, the landmarks smoothed
@@ -297,9 +307,8 @@ class MainWindow(FileActions, QueueActions, QMainWindow):
     def _frame_label(self, t: int) -> None:
         info = self.project.info
         if info is not None:
-            secs = t / float(info.fps)
             self.frame_label.setText(
-                f"frame {t} / {info.frame_count - 1}  ·  {secs:6.2f} s  ·  "
+                f"{timecode(t, info.fps)}  ·  frame {t + 1} of {info.frame_count}  ·  "
                 f"{info.width}x{info.height} @ {float(info.fps):.3g} fps"
             )
 

@@ -41,6 +41,9 @@ def test_window_sweep_and_default_size_stay_quiet(qapp, as_user):  # noqa: F811
         if viewer._size != (0, 0):
             break
     assert viewer._size == (288, 360), answers.asked
+    assert win.frame_label.text().startswith("00:00:00:00  ·  frame 1 of 75")
+    win.project.set_frame(37)
+    assert win.frame_label.text().startswith("00:00:01:12  ·  frame 38 of 75")
     counter = ResizeCounter(viewer.viewport())
     settle(qapp, 0.5)  # at the default size: the viewer must not keep resizing itself
     assert counter.count <= MAX_RESIZES, f"{counter.count} resizes in 0.5 s at the default size"
