@@ -254,3 +254,13 @@ def test_moved_folder_finds_its_clip_by_the_relative_path(qapp, tmp_path):
     assert project_io.locate_clip(data, str(moved / "work.json")) == str(moved / "clip.mp4")
     (moved / "clip.mp4").unlink()
     assert project_io.locate_clip(data, str(moved / "work.json")) is None  # offer to relink
+
+
+def test_schema_knows_every_mode_and_setting_of_the_editor():
+    """A new mode or setting in the model must be added to the schema, or saved projects
+    would not open again."""
+    from app.project.model import MODE_DEFAULTS, MODES
+    from app.project.schema import ModeParams
+
+    assert ModeParams().model_dump() == MODE_DEFAULTS
+    assert set(MODE_DEFAULTS) == set(MODES)

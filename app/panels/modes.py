@@ -11,6 +11,7 @@ from PySide6.QtWidgets import (
     QComboBox,
     QFileDialog,
     QFormLayout,
+    QGridLayout,
     QHBoxLayout,
     QLabel,
     QPushButton,
@@ -40,6 +41,7 @@ TIPS = {
     "beauty": "Move the face shape towards attractive faces of the training set.",
     "makeup": "Transfer skin and makeup from a face photo (the template).",
     "replacement": "Replace the face by the one of another clip (the source).",
+    "shape": "Reshape the face with sliders (slimmer jaw, bigger eyes, ...).",
 }
 
 
@@ -57,14 +59,14 @@ class ModePanel(QWidget):
         super().__init__(parent)
         self.project = project
         layout = QVBoxLayout(self)
-        picker = QHBoxLayout()
+        picker = QGridLayout()  # 3 a row: five labels do not fit one row of the dock
         self.buttons = QButtonGroup(self)
         for i, mode in enumerate(MODES):
             button = QRadioButton(LABELS[mode])
-            button.setToolTip(TIPS[mode])
+            button.setToolTip(TIPS.get(mode, ""))
             button.setObjectName(f"mode_{mode}")
             self.buttons.addButton(button, i)
-            picker.addWidget(button)
+            picker.addWidget(button, i // 3, i % 3)
         layout.addLayout(picker)
         self.pages = QStackedWidget()
         self.controls: dict[str, dict[str, QWidget]] = {}

@@ -29,6 +29,7 @@ from pydantic import (
     Field,
     StringConstraints,
     ValidationError,
+    create_model,
     field_validator,
     model_validator,
 )
@@ -36,6 +37,8 @@ from pydantic import (
 from tssw.errors import TsswError
 from tssw.modes import MODE_NAMES
 from tssw.modes.expression import C_MAX, C_MIN
+from tssw.modes.shape import CONTROL_NAMES as SHAPE_CONTROLS
+from tssw.modes.shape import RANGE as SHAPE_RANGE
 from tssw.warp import METHODS
 
 FORMAT = "tssw-studio-project"
@@ -108,11 +111,20 @@ class Replacement(_Strict):
     auto_offset: bool = True
 
 
+Shape = create_model(
+    "Shape",
+    __base__=_Strict,
+    **{name: (Annotated[float, Field(ge=SHAPE_RANGE[0], le=SHAPE_RANGE[1])], 0.0)
+       for name in SHAPE_CONTROLS},
+)  # fmt: skip
+
+
 class ModeParams(_Strict):
     expression: Expression = Expression()
     beauty: Beauty = Beauty()
     makeup: Makeup = Makeup()
     replacement: Replacement = Replacement()
+    shape: Shape = Shape()  # type: ignore[valid-type]
 
 
 class Document(_Strict):
