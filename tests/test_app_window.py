@@ -75,3 +75,22 @@ def test_expected_errors_are_one_line_and_bugs_keep_their_trace():
     debug = subprocess.run([sys.executable, "-c", code.format(debug=True)],
                            capture_output=True, text=True, check=True)  # fmt: skip
     assert debug.stderr.count("Traceback") == 2
+
+
+def test_landmark_handles_keep_their_screen_size_at_any_zoom(qapp):
+    """Handles are sized in screen pixels: visible on a 720p frame fitted small, not
+    huge when zoomed in (they were 2 frame pixels)."""
+    from app.views.viewer import FrameViewer
+
+    viewer = FrameViewer()
+    viewer.resize(640, 400)
+    viewer.show()
+    viewer.set_frames(np.zeros((720, 1280, 3), np.uint8), None)
+    viewer.fit()
+    handles = viewer.overlays["landmarks"]
+    for _ in range(2):
+        scale = viewer.transform().m11()
+        assert abs(handles.scene_radius() * scale - handles.radius) < 1e-6
+        viewer.zoom(4.0)
+    assert handles.radius >= 3.0
+    viewer.close()

@@ -134,7 +134,7 @@ class PointsEditor(QGraphicsObject):
         super().__init__()
         self.points = np.zeros((0, 2))
         self.colour = QColor(colour)
-        self.radius = radius  # frame pixels
+        self.radius = radius  # screen pixels: the same size at any zoom and frame size
         self.editable = False
         self._drag: int | None = None
         self._start: np.ndarray | None = None
@@ -146,11 +146,28 @@ class PointsEditor(QGraphicsObject):
         self.points = np.zeros((0, 2)) if points is None else np.array(points, float)
         self.update()
 
+    def view_scale(self) -> float:
+        """Screen pixels per frame pixel in the view showing this item (1 when none)."""
+        views = self.scene().views() if self.scene() is not None else []
+        if not views:
+            return 1.0
+        t = views[0].transform()
+        return max(abs(t.m11() * t.m22() - t.m12() * t.m21()) ** 0.5, 1e-6)
+
+    def scene_radius(self) -> float:
+        """The handle radius in frame pixels at the current zoom."""
+        return self.radius / self.view_scale()
+
+    def rescaled(self) -> None:
+        """The view's zoom changed: the handles' extent in frame pixels did too."""
+        self.prepareGeometryChange()
+        self.update()
+
     def boundingRect(self) -> QRectF:  # noqa: N802 (Qt API)
         pts = _finite(self.points)
         if len(pts) == 0:
             return QRectF()
-        r = self.radius * 3
+        r = self.scene_radius() * 3
         x0, y0 = (pts.min(axis=0) - r).tolist()
         x1, y1 = (pts.max(axis=0) + r).tolist()
         return QRectF(x0, y0, x1 - x0, y1 - y0)
@@ -159,9 +176,10 @@ class PointsEditor(QGraphicsObject):
         painter.setRenderHint(QPainter.RenderHint.Antialiasing)
         painter.setPen(_cosmetic_pen("#000000", 0.8))
         painter.setBrush(QBrush(self.colour))
+        radius = self.scene_radius()
         for i, (x, y) in enumerate(self.points.tolist()):
             if np.isfinite(x) and np.isfinite(y):
-                r = self.radius * (1.6 if i == self._drag else 1.0)
+                r = radius * (1.6 if i == self._drag else 1.0)
                 painter.drawEllipse(QPointF(x, y), r, r)
 
     def nearest(self, x: float, y: float, max_dist: float) -> int | None:
@@ -175,7 +193,7 @@ class PointsEditor(QGraphicsObject):
 
     def mousePressEvent(self, event) -> None:  # noqa: N802
         pos = event.pos()
-        i = self.nearest(pos.x(), pos.y(), self.radius * 3) if self.editable else None
+        i = self.nearest(pos.x(), pos.y(), self.scene_radius() * 3) if self.editable else None
         if i is None:
             event.ignore()
             return
@@ -202,8 +220,8 @@ class PointsEditor(QGraphicsObject):
 
 def make_overlays() -> dict[str, QGraphicsItem]:
     """The named overlays the viewer shows; names are the toggles' keys."""
-    landmarks = PointsEditor("#66ff66", 1.8)
-    forehead = PointsEditor("#ff66cc", 2.4)
+    landmarks = PointsEditor("#66ff66", 4.0)  # screen pixels
+    forehead = PointsEditor("#ff66cc", 5.0)
     return {
         "landmarks": landmarks,
         "targets": ArrowsOverlay(),

@@ -229,6 +229,7 @@ class FrameViewer(QGraphicsView):
         if w:
             self.fitInView(QRectF(0, 0, w, h), Qt.AspectRatioMode.KeepAspectRatio)
             self._fit_pending = False
+            self._rescaled()
             self._fitted_size = (self.viewport().size(), self._size)
 
     def zoom(self, factor: float) -> None:
@@ -236,6 +237,12 @@ class FrameViewer(QGraphicsView):
             self.fitting = False
             self._scrollbars(True)
         self.scale(factor, factor)
+        self._rescaled()
+
+    def _rescaled(self) -> None:
+        for item in self.overlays.values():
+            if hasattr(item, "rescaled"):
+                item.rescaled()
 
     def wheelEvent(self, event) -> None:  # noqa: N802
         self.zoom(1.25 if event.angleDelta().y() > 0 else 0.8)
@@ -258,7 +265,7 @@ class FrameViewer(QGraphicsView):
             pos = self.mapToScene(event.position().toPoint())
             item = self.overlays["forehead"]
             # A press on an existing forehead point drags it; elsewhere places the next one.
-            if item.nearest(pos.x(), pos.y(), item.radius * 3) is None:
+            if item.nearest(pos.x(), pos.y(), item.scene_radius() * 3) is None:
                 self.forehead_clicked.emit(pos.x(), pos.y())
                 event.accept()
                 return
