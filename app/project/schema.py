@@ -105,18 +105,17 @@ class Makeup(_Strict):
     skin_only: bool = False
 
 
+ShapeValue = Annotated[float, Field(ge=SHAPE_RANGE[0], le=SHAPE_RANGE[1])]
+# One field per named control of tssw.modes.shape, each in [-1, 1], 0 by default.
+Shape = create_model(
+    "Shape", __base__=_Strict, **{name: (ShapeValue, 0.0) for name in SHAPE_CONTROLS}
+)
+
+
 class Replacement(_Strict):
     source: Path = ""
     offset: Annotated[int, Field(ge=-MAX_FRAMES, le=MAX_FRAMES)] = 0
     auto_offset: bool = True
-
-
-Shape = create_model(
-    "Shape",
-    __base__=_Strict,
-    **{name: (Annotated[float, Field(ge=SHAPE_RANGE[0], le=SHAPE_RANGE[1])], 0.0)
-       for name in SHAPE_CONTROLS},
-)  # fmt: skip
 
 
 class ModeParams(_Strict):
@@ -124,7 +123,7 @@ class ModeParams(_Strict):
     beauty: Beauty = Beauty()
     makeup: Makeup = Makeup()
     replacement: Replacement = Replacement()
-    shape: Shape = Shape()  # type: ignore[valid-type]
+    shape: Shape = Shape()
 
 
 class Document(_Strict):
