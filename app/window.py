@@ -56,6 +56,27 @@ AUTOSAVE_DELAY_MS = 3000
 DEFAULT_SIZE = (1500, 950)
 
 
+def timecode(t: int, fps) -> str:
+    """Frame ``t`` (0-based) as HH:MM:SS:FF at ``fps`` (FF counts frames within the
+    second, at the rate rounded to a whole number, as editors show it)."""
+    per = max(1, round(float(fps)))
+    secs = int(t / float(fps))
+    ff = int(t - round(secs * float(fps))) if float(fps) else 0
+    ff = min(max(ff, 0), per - 1)
+    return f"{secs // 3600:02d}:{secs // 60 % 60:02d}:{secs % 60:02d}:{ff:02d}"
+
+
+def _chosen_track(faces: dict, points: np.ndarray) -> int | None:
+    """The id among ``faces`` whose points are the followed face's ``points`` (68, 2)."""
+    best, best_d = None, 4.0  # px: the faces are unfiltered, the landmarks smoothed
+    for tid, pts in faces.items():
+        d = np.abs(np.asarray(pts) - points)
+        d = d[np.isfinite(d)]
+        if len(d) and d.mean() < best_d:
+            best, best_d = tid, d.mean()
+    return best
+
+
 class MainWindow(FileActions, QueueActions, QMainWindow):
     """TSSW Studio's window. ``quiet=True`` collects messages in ``self.messages`` instead
     of showing modal boxes (for tests and scripted runs)."""
@@ -174,6 +195,7 @@ class MainWindow(FileActions, QueueActions, QMainWindow):
         )
         v.set_editable(True, False)
         v.files_dropped.connect(lambda paths: self.handle_drop(paths[0]))
+        v.faces.picked.connect(self.pick_face)
         v.notice_clicked.connect(self._notice_clicked)
         s.input_missing.connect(self._input_missing)
         self.mode_panel.template_chosen.connect(self.use_template)
@@ -210,6 +232,13 @@ class MainWindow(FileActions, QueueActions, QMainWindow):
             self.surfaces.set_field(None)
             self.solver_panel.status.setText(f"no edit: {text}")
             self._overlays()
+
+    def pick_face(self, track_id: int) -> None:
+        """Edit face ``track_id`` (clicked in the viewer): the landmarks are analysed again
+        for it; the choice is saved with the project and used by the export."""
+        self.project.set_face_track(int(track_id))
+        self.session.start_analysis()
+        self.statusBar().showMessage(f"following face {track_id}: analysing its landmarks", 6000)
 
     def _notice_clicked(self) -> None:
         if self.project.mode == "makeup":
@@ -258,6 +287,7 @@ class MainWindow(FileActions, QueueActions, QMainWindow):
         fh = p.forehead_edits.get(t)
         if fh is None and fresh and len(r.Q) > 68:
             fh = r.Q[68:]
+        v.faces.set_faces(p.faces[t], _chosen_track(p.faces[t], p.detected[t]), p.confidence[t])
         v.overlays["landmarks"].set_points(lm)
         v.overlays["forehead"].set_points(fh)
         v.overlays["region"].set_points(lm, fh)
@@ -277,9 +307,8 @@ class MainWindow(FileActions, QueueActions, QMainWindow):
     def _frame_label(self, t: int) -> None:
         info = self.project.info
         if info is not None:
-            secs = t / float(info.fps)
             self.frame_label.setText(
-                f"frame {t} / {info.frame_count - 1}  ·  {secs:6.2f} s  ·  "
+                f"{timecode(t, info.fps)}  ·  frame {t + 1} of {info.frame_count}  ·  "
                 f"{info.width}x{info.height} @ {float(info.fps):.3g} fps"
             )
 
@@ -450,7 +479,7 @@ class MainWindow(FileActions, QueueActions, QMainWindow):
             if default:
                 self.resize(*DEFAULT_SIZE)
             return
-        w, h = (DEFAULT_SIZE if default else (self.width(), self.height()))
+        w, h = DEFAULT_SIZE if default else (self.width(), self.height())
         w, h = min(w, avail.width() - 20), min(h, avail.height() - 40)
         self.resize(w, h)
         if default or not avail.contains(self.frameGeometry()):

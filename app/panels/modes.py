@@ -11,6 +11,7 @@ from PySide6.QtWidgets import (
     QComboBox,
     QFileDialog,
     QFormLayout,
+    QGridLayout,
     QHBoxLayout,
     QLabel,
     QPushButton,
@@ -35,6 +36,15 @@ LABELS = {
 }
 
 
+TIPS = {
+    "expression": "Exaggerate or neutralize the expression of the mouth and chin.",
+    "beauty": "Move the face shape towards attractive faces of the training set.",
+    "makeup": "Transfer skin and makeup from a face photo (the template).",
+    "replacement": "Replace the face by the one of another clip (the source).",
+    "shape": "Reshape the face with sliders (slimmer jaw, bigger eyes, ...).",
+}
+
+
 class ModePanel(QWidget):
     """Radio buttons pick the mode; the stacked page below holds that mode's settings.
 
@@ -49,13 +59,14 @@ class ModePanel(QWidget):
         super().__init__(parent)
         self.project = project
         layout = QVBoxLayout(self)
-        picker = QHBoxLayout()
+        picker = QGridLayout()  # 3 a row: five labels do not fit one row of the dock
         self.buttons = QButtonGroup(self)
         for i, mode in enumerate(MODES):
             button = QRadioButton(LABELS[mode])
+            button.setToolTip(TIPS.get(mode, ""))
             button.setObjectName(f"mode_{mode}")
             self.buttons.addButton(button, i)
-            picker.addWidget(button)
+            picker.addWidget(button, i // 3, i % 3)
         layout.addLayout(picker)
         self.pages = QStackedWidget()
         self.controls: dict[str, dict[str, QWidget]] = {}
@@ -93,7 +104,11 @@ class ModePanel(QWidget):
     def _page_expression(self) -> QWidget:
         page = QWidget()
         form = QFormLayout(page)
-        self._slider(form, "expression", "c", "c (exaggerate > 1)", 0.1, 3.0)
+        c = self._slider(form, "expression", "c", "c (exaggerate > 1)", 0.1, 3.0)
+        c.setToolTip(
+            "c > 1 exaggerates the expression (mouth and chin), c < 1 calms it, "
+            "c = 1 leaves it unchanged."
+        )
         form.addRow(QLabel("c < 1 neutralizes the mouth and chin, c = 1 leaves them."))
         return page
 
