@@ -19,3 +19,14 @@ class Cancelled(TsswError):
 
 class OutputError(TsswError):
     """An output cannot or may not be written (exists, is an input, bad name or folder)."""
+
+
+def location(parts) -> str:
+    """A validation error's location (``("frames", 3, "points")``) as one printable line.
+
+    The keys come from the user's file, so a key holding a newline or a control character
+    is shown escaped: every message stays one line.
+    """
+    return ".".join(
+        str(p) if str(p).isprintable() else repr(str(p))[1:-1] for p in parts if p != "__root__"
+    )

@@ -26,7 +26,7 @@ from typing import Any, Literal
 
 import pydantic
 
-from tssw.errors import TsswError
+from tssw.errors import TsswError, location
 from tssw.modes import MODE_NAMES
 from tssw.pipeline import METHODS
 
@@ -121,7 +121,7 @@ class Preset(pydantic.BaseModel):
 
 def _message(exc: pydantic.ValidationError) -> str:
     err = exc.errors()[0]
-    where = ".".join(str(p) for p in err.get("loc", ()) if p != "__root__")
+    where = location(err.get("loc", ()))
     msg = str(err.get("msg", "invalid")).removeprefix("Value error, ")
     more = f" (and {len(exc.errors()) - 1} more)" if len(exc.errors()) > 1 else ""
     if not where or msg.startswith(where.split(".")[-1] + " "):

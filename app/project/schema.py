@@ -34,7 +34,7 @@ from pydantic import (
     model_validator,
 )
 
-from tssw.errors import TsswError
+from tssw.errors import TsswError, location
 from tssw.modes import MODE_NAMES
 from tssw.modes.expression import C_MAX, C_MIN
 from tssw.modes.shape import CONTROL_NAMES as SHAPE_CONTROLS
@@ -161,7 +161,7 @@ class Document(_Strict):
 
 def _first_error(exc: ValidationError) -> str:
     err = exc.errors(include_url=False)[0]
-    where = ".".join(str(p) for p in err.get("loc", ()))
+    where = location(err.get("loc", ()))  # the file's own keys, kept on one line
     msg = str(err.get("msg", "invalid")).replace("\n", " ").removeprefix("Value error, ")
     if err.get("type") == "json_invalid":
         return f"not valid JSON ({msg.removeprefix('Invalid JSON: ')})"

@@ -17,7 +17,7 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 from pydantic_core import from_json
 
-from tssw.errors import LandmarkError
+from tssw.errors import LandmarkError, location
 
 FORMAT = "tssw-landmarks"
 #: Bytes a frame may take in a file (the tool writes ~1.5 kB; pretty-printed ~5 kB).
@@ -82,7 +82,7 @@ class Document(_Strict):
 
 
 def _where(err: dict) -> str:
-    return ".".join(str(p) for p in err.get("loc", ())) or "the document"
+    return location(err.get("loc", ())) or "the document"
 
 
 def read_document(path: str, version: int, frame_count: int | None = None) -> dict:
