@@ -50,6 +50,11 @@ LOCAL_STEPS = 4
 FIXED_ROWS = np.arange(17, 27).tolist() + [36, 39, 42, 45] + np.arange(48, 68).tolist()
 #: Lattice level of the field check (the warper's default).
 LEVEL = 6
+# Fast path: where the displacement's piecewise-linear gradient over the (well-shaped)
+# triangles of the points and the ring stays below this spectral norm, the smooth field's
+# determinant stays far above DENSE_MIN ((1 - 0.2)^2 = 0.64 for the PL map), so the dense
+# check is skipped. Gentle edits (most frames) then cost a triangulation, not an MBA.
+FAST_GRADIENT = 0.2
 
 
 def _tri_areas(pts: np.ndarray, tri: np.ndarray) -> np.ndarray:
@@ -102,6 +107,24 @@ def triangle_limit(S: np.ndarray, P: np.ndarray, ring: np.ndarray, lo: float = T
         roots = np.where(np.isfinite(roots) & (roots > 0), roots, np.inf)
         best = min(best, float(roots.min()))
     return best
+
+
+def max_gradient(S: np.ndarray, P: np.ndarray, ring: np.ndarray) -> float:
+    """Largest spectral norm of the piecewise-linear gradient of ``P - S`` over the
+    well-shaped Delaunay triangles of ``S`` and the fixed ``ring`` (zero displacement)."""
+    src = np.vstack([S, ring])
+    d = np.vstack([P - S, np.zeros_like(ring)])
+    tri = Delaunay(src).simplices
+    a0 = _tri_areas(src, tri)
+    edges2 = sum(((src[tri[:, i]] - src[tri[:, (i + 1) % 3]]) ** 2).sum(1) for i in range(3))
+    keep = (2 * np.sqrt(3) * np.abs(a0) > SLIVER * edges2) & (np.abs(a0) > 1e-9)
+    if not keep.any():
+        return np.inf
+    tri = tri[keep]
+    E = np.stack([src[tri[:, 1]] - src[tri[:, 0]], src[tri[:, 2]] - src[tri[:, 0]]], -1)
+    F = np.stack([d[tri[:, 1]] - d[tri[:, 0]], d[tri[:, 2]] - d[tri[:, 0]]], -1)
+    G = F @ np.linalg.inv(E)  # (n, 2, 2): d(displacement)/d(position) per triangle
+    return float(np.linalg.norm(G, ord=2, axis=(1, 2)).max())
 
 
 def _cells(coord: np.ndarray, spacing: float, nodes: int):
@@ -257,6 +280,9 @@ class FoldGuard:
         s = 1.0
         if not self.face_only:
             ring = face_region(np.vstack([S, P]), H, W, LEVEL).ring
+            g = max_gradient(S, P, ring)
+            if g < FAST_GRADIENT:
+                return 1.0, (1.0 - g) ** 2
             s = triangle_limit(S, P, ring, self.tri_min)
         det = field_min_det(S, S + s * (P - S), self.size, within=within)
         # det(s) = 1 + s tr(grad f) + s^2 det(grad f) is close to linear in s: secant steps
