@@ -128,6 +128,10 @@ class VideoReader:
             img = self._decode_to(i)
             return img.copy()
 
+    def keyframe_indices(self) -> np.ndarray:
+        """Sorted (K,) int indices of the keyframes (random access decodes from these)."""
+        return np.flatnonzero(self._index.keyframe)
+
     def timestamps(self) -> np.ndarray:
         """Return (N,) float64 presentation times in seconds, the first frame at 0."""
         idx = self._index
