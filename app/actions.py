@@ -44,6 +44,7 @@ ACTIONS = (
     ("&Play", "last", "Last frame", "End", "last_frame"),
     ("&Play", "mark_in", "Set in point", "I", "mark_in"),
     ("&Play", "mark_out", "Set out point", "O", "mark_out"),
+    ("&Play", "loop", "&Loop in/out", "Ctrl+L", "toggle_loop"),
     ("&Play", "prev_mark", "Previous mark", "Up", "prev_mark"),
     ("&Play", "next_mark", "Next mark", "Down", "next_mark"),
     ("&View", "fit", "&Fit frame", "Ctrl+0", "fit_view"),

@@ -28,6 +28,7 @@ from app.views.surfaces import SurfacePlots
 from app.views.timeline import Timeline
 from app.views.viewer import FrameViewer
 from app.window_files import IMAGE_EXT, VIDEO_EXT, FileActions
+from app.window_playback import PlaybackWiring
 from app.workers.playback import Playback
 from app.workers.session import Session
 
@@ -49,7 +50,7 @@ def _collect_garbage_on_the_gui_thread() -> None:
         _GUI_THREAD_GC = GarbageCollector(interval=0.5)
 
 
-class MainWindow(FileActions, QMainWindow):
+class MainWindow(FileActions, PlaybackWiring, QMainWindow):
     """TSSW Studio's window. ``quiet=True`` collects messages in ``self.messages`` instead
     of showing modal boxes (for tests and scripted runs)."""
 
@@ -78,6 +79,7 @@ class MainWindow(FileActions, QMainWindow):
         self._status_bar()
         self._wire()
         self._wire_files()
+        self._wire_playback()
         self.autosave_timer = QTimer(self, interval=60_000)
         self.autosave_timer.timeout.connect(lambda: files.autosave(self.project))
         self.autosave_timer.start()
@@ -163,10 +165,6 @@ class MainWindow(FileActions, QMainWindow):
         v.landmark_dragged.connect(self._landmark_dragged)
         v.forehead_dragged.connect(self._forehead_dragged)
         v.forehead_clicked.connect(self._forehead_clicked)
-        self.playback.fps_changed.connect(
-            lambda got, want: self.fps_label.setText(f"playing {got:.1f} / {want:.1f} fps")
-        )
-        self.playback.state_changed.connect(lambda on: on or self.fps_label.setText("paused"))
 
     # ---- messages ----------------------------------------------------------------------
     def notify(self, title: str, text: str) -> None:
@@ -179,7 +177,7 @@ class MainWindow(FileActions, QMainWindow):
     # ---- showing frames ----------------------------------------------------------------
     def _show_frame(self, t: int, original, edited) -> None:
         self.viewer.set_frames(original, edited)
-        self.playback.frame_shown()
+        self.playback.frame_shown(edited is not None)
 
     def _show_preview(self, request, result) -> None:
         original = self.session.original

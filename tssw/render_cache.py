@@ -273,6 +273,11 @@ class RenderAhead:
 
     def _run(self) -> None:
         try:
+            # Below the GUI and decoding threads: rendering ahead is background work.
+            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), 10)
+        except (AttributeError, OSError):
+            pass  # not Linux, or not allowed: run at normal priority
+        try:
             while True:
                 with self._cond:
                     while not self._stop and (task := self._next()) is None:

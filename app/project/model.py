@@ -41,6 +41,7 @@ class ClipInfo:
     height: int
     fps: Fraction
     frame_count: int
+    has_audio: bool = False
 
 
 class Project(QObject):

@@ -1,5 +1,8 @@
 """The timeline: thumbnails, playhead, in/out range and marks; click or drag to scrub.
 
+Under the thumbnails, the cache bar (as in Resolve) shows the frames the render cache holds
+edited for the current parameters: playback shows those edited at the clip's rate.
+
 Marks (one colour each): no face, low landmark confidence, hand corrections, high jitter.
 The widget paints from the project model and a dict of thumbnails; it holds no frames.
 """
@@ -22,6 +25,8 @@ MARK_COLOURS = {
 THUMB_H = 44
 MARK_H = 10
 RULER_H = 14
+CACHE_H = 3
+CACHE_COLOUR = QColor("#42a5f5")
 
 
 class Timeline(QWidget):
@@ -32,7 +37,8 @@ class Timeline(QWidget):
         self.project = project
         self.thumbnails: dict[int, QPixmap] = {}
         self.jitter_frames = np.zeros(0, int)
-        self.setMinimumHeight(RULER_H + THUMB_H + MARK_H + 4)
+        self.cache_source = None  # callable(n) -> (n,) bool of rendered frames
+        self.setMinimumHeight(RULER_H + THUMB_H + CACHE_H + MARK_H + 4)
         self.setSizePolicy(QSizePolicy.Policy.Expanding, QSizePolicy.Policy.Fixed)
         self.setMouseTracking(False)
         self.setFocusPolicy(Qt.FocusPolicy.ClickFocus)
@@ -46,7 +52,7 @@ class Timeline(QWidget):
             sig.connect(self.update)
 
     def sizeHint(self) -> QSize:  # noqa: N802 (Qt API)
-        return QSize(800, RULER_H + THUMB_H + MARK_H + 4)
+        return QSize(800, RULER_H + THUMB_H + CACHE_H + MARK_H + 4)
 
     def _on_clip(self) -> None:
         self.thumbnails.clear()
@@ -60,6 +66,17 @@ class Timeline(QWidget):
         image = QImage(thumb.data, w, h, 3 * w, QImage.Format.Format_BGR888).copy()
         self.thumbnails[t] = QPixmap.fromImage(image)
         self.update()
+
+    def set_cache_source(self, source) -> None:
+        """``source(n)`` returns the (n,) bool mask of frames cached edited."""
+        self.cache_source = source
+        self.update()
+
+    def cached_frames(self) -> np.ndarray:
+        n = self.project.frame_count
+        if self.cache_source is None or n == 0:
+            return np.zeros(n, bool)
+        return np.asarray(self.cache_source(n), bool)
 
     def set_jitter_frames(self, frames: np.ndarray) -> None:
         self.jitter_frames = np.asarray(frames, int)
@@ -115,10 +132,14 @@ class Timeline(QWidget):
         painter.setPen(QPen(QColor("#ffeb3b"), 2))
         painter.drawLine(int(x_in), RULER_H, int(x_in), RULER_H + THUMB_H)
         painter.drawLine(int(x_out), RULER_H, int(x_out), RULER_H + THUMB_H)
-        # Analysis progress: a thin bar under the thumbnails where landmarks exist.
-        y_marks = RULER_H + THUMB_H + 2
-        done = p.analysed
+        # The cache bar: frames rendered edited for the current parameters.
         painter.setPen(Qt.PenStyle.NoPen)
+        for a, b in _runs(self.cached_frames()):
+            x0, x1 = self._x(a - 0.5), self._x(b - 0.5)
+            painter.fillRect(QRectF(x0, RULER_H + THUMB_H, x1 - x0, CACHE_H), CACHE_COLOUR)
+        # Analysis progress: a thin bar under the thumbnails where landmarks exist.
+        y_marks = RULER_H + THUMB_H + CACHE_H + 2
+        done = p.analysed
         for a, b in _runs(done):
             x0, x1 = self._x(a - 0.5), self._x(b - 0.5)
             painter.fillRect(QRectF(x0, y_marks - 2, x1 - x0, 2), QColor("#66bb6a"))

@@ -48,6 +48,37 @@ def open_for_editing(path: str):
     yield ("opened", info, PreviewComputer(reader, info), frames)
 
 
+def scrub_proxy(path: str, progress, cancel):
+    """Make (or find) the all-intra scrub proxy of a long-GOP clip.
+
+    Yields nothing for a clip that seeks fast; else ("making", longest GOP), then
+    ("proxy", reader of the proxy, longest GOP) or ("error", message). ``progress(done,
+    total)`` is called from this thread; ``cancel`` (an Event) stops it, leaving nothing.
+    """
+    from tssw.errors import Cancelled
+    from tssw.video import open_video
+    from tssw.video.proxy import longest_gop, make_proxy, needs_proxy
+
+    try:
+        with open_video(path) as reader:
+            gop, needed = longest_gop(reader), needs_proxy(reader)
+    except TsswError as exc:
+        yield ("error", str(exc))
+        return
+    if not needed:
+        return
+    yield ("making", gop)
+    try:
+        out = make_proxy(path, progress=progress, cancel=cancel)
+        reader, _ = open_clip(str(out))
+    except Cancelled:
+        return
+    except TsswError as exc:
+        yield ("error", f"no scrub proxy: {exc}")
+        return
+    yield ("proxy", reader, gop)
+
+
 def probe_clip(path: str):
     """Check that ``path`` is a usable video; yields ("error", message) or ("ok", ClipInfo)."""
     try:

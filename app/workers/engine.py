@@ -39,6 +39,7 @@ def open_clip(path: str):
         height=int(info.height),
         fps=info.fps,
         frame_count=int(info.frame_count),
+        has_audio=bool(getattr(info, "has_audio", False)),
     )
 
 
@@ -197,8 +198,9 @@ class PreviewComputer:
 
     def frame(self, t: int) -> np.ndarray:
         """Frame ``t``: from the frame worker when it has (or is decoding) it, else read."""
-        if self.shared_frames is not None:
-            frame = self.shared_frames.get(t)
+        shared = self.shared_frames  # the GUI thread drops it when a proxy shows frames
+        if shared is not None:
+            frame = shared.get(t)
             if frame is not None:
                 return frame
         return self.reader.frame(t)

@@ -7,6 +7,7 @@ here: it all happens in :mod:`app.workers.engine` / :mod:`app.workers.analysis` 
 
 from __future__ import annotations
 
+import threading
 import time
 
 import numpy as np
@@ -16,6 +17,7 @@ from PySide6.QtGui import QUndoStack
 from app.project.model import Project
 from app.workers import analysis, detector
 from app.workers.engine import FrameRequest, PreviewSpec, snapshot_points
+from app.workers.render import RenderService
 from app.workers.retrack import Retracker
 from app.workers.threads import PreviewService, start_generator, wait_for
 
@@ -28,6 +30,8 @@ class Session(QObject):
     analysis_progress(int, int) : landmark analysis (done, total).
     message(str, str) : (title, text) for the user.
     status(str) : a short status-bar text.
+    proxy_status(str) : what the scrub proxy of a long-GOP clip is doing ("" for none).
+    proxy_progress(int, int) : the proxy being made (done, total), from its worker.
     """
 
     frame_shown = Signal(int, object, object)
@@ -37,6 +41,8 @@ class Session(QObject):
     warp_done = Signal()
     message = Signal(str, str)
     status = Signal(str)
+    proxy_status = Signal(str)
+    proxy_progress = Signal(int, int)
 
     def __init__(self, project: Project | None = None, parent: QObject | None = None) -> None:
         super().__init__(parent)
@@ -61,6 +67,15 @@ class Session(QObject):
         self.open_worker = None
         self.source_worker = None
         self.retracker = Retracker(self)
+        self.proxy_worker = None
+        self._proxy_cancel = threading.Event()
+        self.proxy_in_use = False
+        # Edited frames rendered ahead of the playhead; playback shows them when cached.
+        self.render = RenderService(self)
+        self.render.failed.connect(lambda text: self.status.emit(f"render cache: {text}"))
+        self.playing = False  # set by the window's playback: cached frames skip previews
+        self._render_timer = QTimer(self, singleShot=True, interval=400)
+        self._render_timer.timeout.connect(self.start_render)
         self._open_serial = 0
         self._open_request: tuple = ("", False, None)
         self.original: np.ndarray | None = None
@@ -71,6 +86,8 @@ class Session(QObject):
         self._last_answered = None
         p = self.project
         p.frame_changed.connect(lambda _: self.request())
+        p.frame_changed.connect(self.render.move)
+        p.range_changed.connect(self._render_timer.start)
         p.params_changed.connect(self._on_params)
         p.edits_changed.connect(lambda _: self._on_params())
         p.landmarks_changed.connect(self._on_landmarks)
@@ -125,9 +142,12 @@ class Session(QObject):
         self.stop_workers()
         self.undo.clear()
         self.original, self.original_t, self.result = None, -1, None
+        self.render.reset()
+        self.proxy_in_use = False
         self.project.set_clip(info)
         self.preview.start(computer, frames)
         self.request()
+        self.start_proxy(info.path)
         if then is not None:
             then()
         if analyse:
@@ -168,11 +188,15 @@ class Session(QObject):
         if worker is not None:
             wait_for(worker, 30_000)
         self.stop_workers()
+        self.render.close()
 
     def stop_workers(self) -> None:
         self._warp_timer.stop()
+        self._render_timer.stop()
+        self.render.stop_rendering()
         self.retracker.stop()
-        for name in ("analysis_worker", "warp_worker", "source_worker"):
+        self._proxy_cancel.set()
+        for name in ("analysis_worker", "warp_worker", "source_worker", "proxy_worker"):
             worker = getattr(self, name)
             if worker is not None:
                 worker.quit()
@@ -215,6 +239,61 @@ class Session(QObject):
         self.analysis_done.emit()
         self.request()  # the mode saw a partial clip so far (e.g. its neutral frame)
         self._warp_timer.start()
+        self._render_timer.start()
+
+    # ---- scrub proxy (long-GOP clips) ----------------------------------------------------
+    def start_proxy(self, path: str) -> None:
+        """Check the clip's GOP on a worker; a long one gets an all-intra proxy for the
+        frames shown while scrubbing (made once, on the worker, then swapped in)."""
+        self._proxy_cancel = cancel = threading.Event()
+        serial = self._open_serial
+        self.proxy_status.emit("")
+        self.proxy_worker = start_generator(
+            analysis.scrub_proxy,
+            path,
+            self.proxy_progress.emit,
+            cancel,
+            on_yield=lambda item: self._on_proxy(serial, item),
+            on_error=lambda exc: self.status.emit(f"scrub proxy: {exc}"),
+            on_done=lambda: serial == self._open_serial and setattr(self, "proxy_worker", None),
+        )
+
+    def _on_proxy(self, serial: int, item) -> None:
+        if serial != self._open_serial:
+            if item[0] == "proxy":
+                item[1].close()
+            return
+        if item[0] == "making":
+            self.preview.frames.prefetch = 16  # cache decoded frames around the playhead
+            self.proxy_status.emit(f"long GOP ({item[1]} frames): making a scrub proxy...")
+        elif item[0] == "proxy":
+            self.preview.use_proxy(item[1])
+            self.proxy_in_use = True
+            self.proxy_status.emit(f"scrubbing on a proxy (clip GOP {item[2]} frames)")
+            self.request()
+        else:
+            self.proxy_status.emit("")
+            self.status.emit(item[1])
+
+    # ---- render cache --------------------------------------------------------------------
+    def start_render(self) -> None:
+        """Render the in/out range ahead of the playhead for the current parameters (after
+        the landmark analysis, and once the user has settled on a value)."""
+        p = self.project
+        spec = self.spec()
+        if spec is None or p.info is None or self.analysis_worker is not None:
+            return
+        if p.mode == "makeup" or p.mode == "replacement":
+            try:
+                from app.workers.engine import mode_kwargs
+
+                mode_kwargs(spec.mode, dict(spec.mode_params))
+            except ValueError:
+                self.render.retarget(spec)  # nothing to render until the input is given
+                return
+        frame_bytes = p.info.width * p.info.height * 3
+        self.render.start(spec, p.info.path, frame_bytes, p.in_point, p.out_point + 1,
+                          p.current_frame)  # fmt: skip
 
     # ---- warp analysis (per-frame curves) ------------------------------------------------
     def start_warp_analysis(self) -> None:
@@ -272,9 +351,15 @@ class Session(QObject):
             return
         t = p.current_frame
         spec = self.spec() if p.analysed[t] else None
+        if spec is not None and self.playing and self.render.frame(t) is not None:
+            spec = None  # playing a rendered frame: only the original is needed
         self.preview.request(FrameRequest(t, spec, time.perf_counter()))
 
     def _on_params(self) -> None:
+        if self.analysis_worker is None:
+            # Lookups miss at once; rendering resumes once the user settles on a value.
+            self.render.retarget(self.spec())
+            self._render_timer.start()
         self.request()
         if self.analysis_worker is None:
             self._warp_timer.start()  # debounced: restart the curves after the user stops
@@ -282,6 +367,9 @@ class Session(QObject):
     def _on_landmarks(self, a: int, b: int) -> None:
         # While the analysis streams in, only a change of the shown frame matters; after
         # it (a re-track, an undo) any change makes the preview on its way stale.
+        if self.analysis_worker is None and self.project.info is not None:
+            self.render.retarget(self.spec())
+            self._render_timer.start()
         if a <= self.project.current_frame < b or self.result is None:
             self.request()
         elif self.analysis_worker is None:
@@ -297,7 +385,8 @@ class Session(QObject):
         self.last_latency_ms["frame"] = 1e3 * (time.perf_counter() - request.issued)
         self.original, self.original_t = frame, request.t
         keep = self.result is not None and self.result.t == request.t
-        self.frame_shown.emit(request.t, frame, self.result.edited if keep else None)
+        edited = self.result.edited if keep else self.render.frame(request.t)
+        self.frame_shown.emit(request.t, frame, edited)
 
     def _on_preview(self, request: FrameRequest, result) -> None:
         if request.t != self.project.current_frame:

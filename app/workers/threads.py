@@ -77,15 +77,49 @@ class SharedFrames:
             return self._frames.get(t)
 
 
-def _frame_loop(slot: LatestSlot, reader, shared: SharedFrames):
+class FrameSource:
+    """The frame worker's reader, replaceable while it runs (by a scrub proxy).
+
+    ``prefetch`` frames after each request are decoded while no newer request waits, into
+    the reader's cache: a decoded-frame cache around the playhead for readers whose random
+    access is slow (a long GOP before its proxy is ready)."""
+
+    def __init__(self, reader, prefetch: int = 0) -> None:
+        self.reader, self.prefetch = reader, prefetch
+        self._next = None
+        self._lock = threading.Lock()
+
+    def swap(self, reader, prefetch: int = 0) -> None:
+        with self._lock:
+            if self._next is not None:
+                self._next[0].close()
+            self._next = (reader, prefetch)
+
+    def current(self):
+        with self._lock:
+            if self._next is not None:
+                self.reader.close()
+                (self.reader, self.prefetch), self._next = self._next, None
+            return self.reader
+
+    def close(self) -> None:
+        with self._lock:
+            if self._next is not None:
+                self._next[0].close()
+                self._next = None
+        self.reader.close()
+
+
+def _frame_loop(slot: LatestSlot, source: FrameSource, shared: SharedFrames):
     """Worker body: decode the newest requested frame and yield it. Its own reader and
     thread, so a scrub never waits behind a preview being computed."""
     try:
         while True:
-            request, _ = slot.take()
+            request, serial = slot.take()
             if request is _SHUTDOWN:
                 return
             shared.decoding(request.t)
+            reader = source.current()
             try:
                 frame = reader.frame(request.t)
             except (TsswError, IndexError) as exc:
@@ -94,8 +128,16 @@ def _frame_loop(slot: LatestSlot, reader, shared: SharedFrames):
                 continue
             shared.publish(request.t, frame)
             yield ("frame", request, frame)
+            n = reader.info.frame_count
+            for t in range(request.t + 1, min(request.t + 1 + source.prefetch, n)):
+                if slot.newer_than(serial):
+                    break
+                try:
+                    reader.frame(t)  # decoding forward is cheap; it stays in the cache
+                except (TsswError, IndexError):
+                    break
     finally:
-        reader.close()  # the worker owns its reader
+        source.close()  # the worker owns its reader
 
 
 def _preview_loop(slot: LatestSlot, computer):
@@ -148,20 +190,31 @@ class PreviewService(QObject):
     def running(self) -> bool:
         return bool(self._workers)
 
-    def start(self, computer, reader) -> None:
+    def start(self, computer, reader, prefetch: int = 0) -> None:
         """Start the workers: ``reader.frame`` answers frame fetches, ``computer.preview``
         the previews (the computer has its own reader). Both are closed on ``stop``."""
         self.stop()
         self._slots = [LatestSlot(), LatestSlot()]
         self._shared = shared = SharedFrames()
         computer.shared_frames = shared
-        bodies = ((_frame_loop, reader, shared), (_preview_loop, computer))
+        self._computer = computer
+        self.frames = FrameSource(reader, prefetch)
+        bodies = ((_frame_loop, self.frames, shared), (_preview_loop, computer))
         for slot, (body, *args) in zip(self._slots, bodies, strict=True):
             worker = GeneratorWorker(body, slot, *args)
             worker.yielded.connect(self._on_yield)
             worker.errored.connect(lambda exc: self.crashed.emit(f"{type(exc).__name__}: {exc}"))
             self._workers.append(worker)
             worker.start()
+
+    def use_proxy(self, reader) -> None:
+        """Show frames from ``reader`` (a scrub proxy of the clip) from now on; previews
+        keep reading the clip itself, so what is edited is the real pixels."""
+        if self._slots:
+            self._computer.shared_frames = None
+            self.frames.swap(reader)
+        else:
+            reader.close()
 
     def request(self, request) -> None:
         if self._slots:
