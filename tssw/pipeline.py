@@ -277,6 +277,7 @@ def render(
     crf: int = 18,
     preset: str = "veryfast",
     landmark_progress=None,
+    output_size: tuple[int, int] | None = None,
 ) -> dict:
     """Render an edited copy of a video.
 
@@ -292,6 +293,8 @@ def render(
     progress : callable(done, total) for rendered frames; ``landmark_progress`` likewise
         for tracking.
     cancel : object with ``is_set()``; when set the render stops and raises Cancelled.
+    output_size : (width, height) of the written frames (rendered at the source's size,
+        then scaled with area averaging); None keeps the source's size.
 
     Returns
     -------
@@ -320,15 +323,17 @@ def render(
         mode.prepare(clip)
         ts = reader.timestamps()
         t1 = ts[b - 1] + 1.0 / float(info.fps)
+        ow, oh = output_size or (info.width, info.height)
         writer = VideoWriter(
-            out, info.width, info.height, info.fps, crf=crf, preset=preset,
+            out, int(ow), int(oh), info.fps, crf=crf, preset=preset,
             audio_source=str(input_path) if info.has_audio else None,
             audio_range=(float(ts[a]), float(t1)), input_path=str(input_path),
         )  # fmt: skip
         t_start = time.perf_counter()
         try:
             renderer = FrameRenderer(clip, mode, method, alpha, beta)
-            stats = _loop(reader, writer, renderer, a, b, progress, cancel)
+            sink = writer if (ow, oh) == (info.width, info.height) else _Scaled(writer)
+            stats = _loop(reader, sink, renderer, a, b, progress, cancel)
         except BaseException:
             writer.abort()
             raise
@@ -341,6 +346,17 @@ def render(
     stats["track"] = track
     stats["method"] = method
     return stats
+
+
+class _Scaled:
+    """A writer's ``write`` that first scales the frame to the writer's size."""
+
+    def __init__(self, writer) -> None:
+        self.writer = writer
+
+    def write(self, frame: np.ndarray) -> None:
+        size = (self.writer.width, self.writer.height)
+        self.writer.write(cv2.resize(frame, size, interpolation=cv2.INTER_AREA))
 
 
 def _loop(reader, writer, renderer, a, b, progress, cancel) -> dict:

@@ -353,6 +353,24 @@ def spec_clip(spec: PreviewSpec, size: tuple[int, int], fps) -> Clip:
     )
 
 
+def spec_sequence(info: ClipInfo, spec: PreviewSpec, confidence: np.ndarray,
+                  corrected: np.ndarray):  # fmt: skip
+    """A ``tssw.landmarks.sequence.LandmarkSequence`` of the spec's landmarks (with edits,
+    forehead points propagated): what the export writes for ``tssw.pipeline.render``.
+    ``confidence`` (T,) per-frame fit confidence (NaN: none), ``corrected`` (T,) bool."""
+    from tssw.landmarks.sequence import LandmarkSequence, VideoIdentity
+
+    return LandmarkSequence(
+        video=VideoIdentity.from_info(info, info.path),
+        points=np.array(spec.points),
+        confidence=np.nan_to_num(np.asarray(confidence, float), nan=0.0),
+        forehead=clip_forehead(spec.points, spec.forehead_anchors),
+        corrected=np.asarray(corrected, bool),
+        meta={"tool": "tssw-studio"},
+        forehead_anchors=sorted(int(t) for t in spec.forehead_anchors),
+    )
+
+
 def snapshot_points(project) -> tuple[np.ndarray, dict]:
     """A read-only copy of the landmarks with edits (T, 68, 2) and the forehead anchors."""
     pts = project.all_landmarks()

@@ -1,6 +1,8 @@
-"""Export: the edited video (whole clip or in/out range, audio kept) through
-``tssw.pipeline.render`` on a worker, with progress, time left and cancel; and the
-landmarks (with hand edits and forehead points) as the engine's JSON.
+"""Export: the edited video (whole clip or in/out range, audio kept; quality and size
+chosen, the last settings remembered) through ``tssw.pipeline.render`` in the background:
+progress, time left and Cancel in the status bar while the editor stays usable, a dialog
+with "Open folder" at the end. Also the landmarks (with hand edits and forehead points) as
+the engine's JSON, and the per-frame measurements.
 """
 
 from __future__ import annotations
@@ -11,38 +13,33 @@ import threading
 import time
 
 import numpy as np
-from PySide6.QtCore import QObject, Qt, Signal
-from PySide6.QtWidgets import QFileDialog, QMessageBox, QProgressDialog
+from PySide6.QtCore import QObject, QUrl, Signal
+from PySide6.QtGui import QDesktopServices
+from PySide6.QtWidgets import QFileDialog, QMessageBox
 from superqt.utils import thread_worker
 
-from app.workers.engine import clip_forehead, mode_kwargs
+from app.project import files
+from app.views.export_dialog import ExportDialog, ExportProgress, load_settings, save_settings
+from app.workers.engine import mode_kwargs, spec_sequence
 from tssw.errors import Cancelled, TsswError
 
 
 def landmark_sequence(project, spec):
     """The project's landmarks as a ``tssw.landmarks.sequence.LandmarkSequence``."""
-    from tssw.landmarks.sequence import LandmarkSequence, VideoIdentity
-
-    info = project.info
-    forehead = clip_forehead(spec.points, spec.forehead_anchors)
     corrected = np.zeros(project.frame_count, bool)
     corrected[project.corrected_frames()] = True
-    return LandmarkSequence(
-        video=VideoIdentity.from_info(info, info.path),
-        points=np.array(spec.points),
-        confidence=np.nan_to_num(project.confidence, nan=0.0),
-        forehead=forehead,
-        corrected=corrected,
-        meta={"tool": "tssw-studio"},
-        forehead_anchors=sorted(int(t) for t in spec.forehead_anchors),
-    )
+    return spec_sequence(project.info, spec, project.confidence, corrected)
 
 
-def _render(path, out, spec, seq, frame_range, emitter, cancel):
+def _render(path, out, spec, seq, frame_range, emitter, cancel, crf, output_size):
     """Worker body: write the landmarks to a temporary file and render with them."""
     from tssw.landmarks import io
     from tssw.pipeline import render
 
+    try:  # below the GUI thread: the editor must stay fluid while it exports
+        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), 5)
+    except (AttributeError, OSError):
+        pass
     fd, tmp = tempfile.mkstemp(suffix=".json", prefix="tssw-studio-landmarks-")
     os.close(fd)
     try:
@@ -50,19 +47,25 @@ def _render(path, out, spec, seq, frame_range, emitter, cancel):
         return render(
             path, out, spec.mode, mode_kwargs(spec.mode, dict(spec.mode_params)),
             landmarks=tmp, method=spec.method, alpha=spec.alpha, beta=spec.beta,
-            frame_range=frame_range, progress=emitter.progress.emit, cancel=cancel,
+            frame_range=frame_range, progress=emitter.report, cancel=cancel, crf=crf,
+            output_size=output_size,
         )  # fmt: skip
     finally:
         os.unlink(tmp)
 
 
 class Export(QObject):
-    """One running export. ``finished(ok, text)`` fires once, on the GUI thread."""
+    """One running export. ``finished(ok, text)`` fires once, on the GUI thread.
+
+    ``progress(done, total)`` is emitted at most every 100 ms (and for the last frame):
+    a signal per frame would queue hundreds of GUI-thread wake-ups a second.
+    """
 
     progress = Signal(int, int)
     finished = Signal(bool, str)
 
-    def __init__(self, window, out: str, frame_range: tuple[int, int]) -> None:
+    def __init__(self, window, out: str, frame_range: tuple[int, int], crf: int = 18,
+                 output_size: tuple[int, int] | None = None) -> None:  # fmt: skip
         super().__init__(window)
         p = window.project
         spec = window.session.spec()
@@ -70,15 +73,26 @@ class Export(QObject):
             raise TsswError("the landmarks are not analysed yet")
         mode_kwargs(spec.mode, dict(spec.mode_params))  # a missing template: say so now
         self.out, self.cancel, self.started = out, threading.Event(), time.perf_counter()
+        self.frame_range = frame_range
         self.result: dict | None = None
+        self.ended = False  # finished was emitted
+        self._last_report = 0.0
         seq = landmark_sequence(p, spec)
-        worker = thread_worker(_render, start_thread=False)(
-            p.info.path, out, spec, seq, frame_range, self, self.cancel
+        # errors reach the user through _failed (a cancel included), not re-raised in Qt
+        worker = thread_worker(_render, start_thread=False, ignore_errors=True)(
+            p.info.path, out, spec, seq, frame_range, self, self.cancel, int(crf), output_size
         )
         worker.returned.connect(self._done)
         worker.errored.connect(self._failed)
         self.worker = worker
         worker.start()
+
+    def report(self, done: int, total: int) -> None:
+        """Called by the render on the worker thread after each frame."""
+        now = time.perf_counter()
+        if done == total or now - self._last_report >= 0.1:
+            self._last_report = now
+            self.progress.emit(done, total)
 
     def eta(self, done: int, total: int) -> float:
         """Seconds left at the rate so far (NaN before the first frame)."""
@@ -98,52 +112,99 @@ class Export(QObject):
             self.finished.emit(False, str(exc))
 
 
-def export_dialog(window) -> Export | None:
+def _default_path(window, store) -> str:
+    info = window.project.info
+    name = os.path.basename(os.path.splitext(info.path)[0]) + "_edited.mp4"
+    folder = store.value("export/folder")
+    if not (isinstance(folder, str) and os.path.isdir(folder)):
+        folder = os.path.dirname(os.path.abspath(info.path))
+    return os.path.join(folder, name)
+
+
+def export_dialog(window) -> ExportDialog | None:
+    """Open the export settings (the last ones remembered); Export starts it in the
+    background, Cancel does nothing. Returns the (open, window-modal) dialog."""
     p = window.project
     if p.info is None:
         return None
-    use_range = (p.in_point, p.out_point) != (0, p.frame_count - 1)
-    if use_range and not window.quiet:
-        answer = QMessageBox.question(
-            window, "Export", f"Export only the in/out range {p.in_point}-{p.out_point}?"
-        )
-        use_range = answer == QMessageBox.StandardButton.Yes
-    base = os.path.splitext(p.info.path)[0] + "_edited.mp4"
-    out, _ = QFileDialog.getSaveFileName(window, "Export video", base, "MP4 video (*.mp4)")
-    if not out:
+    if running_export(window) is not None:
+        window.notify("Export", "an export is already running (cancel it in the status bar)")
         return None
-    frames = (p.in_point, p.out_point + 1) if use_range else (0, p.frame_count)
-    return start_export(window, out, frames)
+    store = files.settings()
+    settings = load_settings(store)
+    settings.path = _default_path(window, store)
+    has_range = (p.in_point, p.out_point) != (0, p.frame_count - 1)
+    in_out = (p.in_point, p.out_point) if has_range else None
+    dialog = ExportDialog(window, settings, (p.info.width, p.info.height), in_out,
+                          p.frame_count)  # fmt: skip
+
+    def accepted() -> None:
+        s = dialog.settings()
+        if not s.path:
+            window.notify("Cannot export", "no output file was given")
+            return
+        if not s.path.lower().endswith(".mp4"):
+            s.path += ".mp4"
+        save_settings(store, s)
+        frames = (p.in_point, p.out_point + 1) if s.use_range and in_out else (0, p.frame_count)
+        start_export(window, s.path, frames, s.crf, s.size(p.info.width, p.info.height))
+
+    dialog.accepted.connect(accepted)
+    dialog.open()
+    window.export_settings_dialog = dialog
+    return dialog
 
 
-def start_export(window, out: str, frame_range: tuple[int, int]) -> Export | None:
-    """Start exporting frames ``a <= t < b`` to ``out`` with a progress dialog."""
+def running_export(window):
+    job = getattr(window, "export_job", None)
+    return job if job is not None and not job.ended else None
+
+
+def start_export(window, out: str, frame_range: tuple[int, int], crf: int = 18,
+                 output_size: tuple[int, int] | None = None) -> Export | None:  # fmt: skip
+    """Export frames ``a <= t < b`` to ``out`` in the background: progress and Cancel in
+    the status bar, the editor stays usable; a dialog (with "Open folder") at the end."""
     try:
-        job = Export(window, out, frame_range)
+        job = Export(window, out, frame_range, crf, output_size)
     except (TsswError, ValueError) as exc:
         window.notify("Cannot export", str(exc))
         return None
     total = frame_range[1] - frame_range[0]
-    dialog = QProgressDialog("Exporting...", "Cancel", 0, total, window)
-    dialog.setWindowModality(Qt.WindowModality.WindowModal)
-    dialog.setMinimumDuration(300)
-    dialog.canceled.connect(job.cancel.set)
+    widget = ExportProgress()
+    widget.show_progress(0, total, float("nan"))
+    widget.cancel.clicked.connect(job.cancel.set)
+    widget.cancel.clicked.connect(lambda: widget.label.setText("cancelling export..."))
+    window.statusBar().addPermanentWidget(widget)
+    job.progress.connect(lambda done, n: widget.show_progress(done, n, job.eta(done, n)))
 
-    def on_progress(done, n):
-        left = job.eta(done, n)
-        eta = "" if not np.isfinite(left) else f" · {int(left) // 60}:{int(left) % 60:02d} left"
-        dialog.setLabelText(f"frame {done} / {n}{eta}")
-        dialog.setValue(done)
+    def ended(ok: bool, text: str) -> None:
+        job.ended = True
+        window.statusBar().removeWidget(widget)
+        widget.deleteLater()
+        if ok:
+            export_finished(window, out, text)
+        else:
+            window.notify("Export", text)
 
-    job.progress.connect(on_progress)
-    job.finished.connect(lambda ok, text: (dialog.reset(), dialog.close()))
-    job.finished.connect(
-        lambda ok, text: (
-            window.statusBar().showMessage(text, 10000) if ok else window.notify("Export", text)
-        )
-    )
+    job.finished.connect(ended)
     window.export_job = job
     return job
+
+
+def export_finished(window, out: str, text: str) -> None:
+    """Say the export is done, with a button that opens the folder holding the file."""
+    window.statusBar().showMessage(text, 10000)
+    if window.quiet:
+        window.messages.append(("Export finished", text))
+        return
+    box = QMessageBox(QMessageBox.Icon.Information, "Export finished", text,
+                      QMessageBox.StandardButton.Ok, window)  # fmt: skip
+    folder = box.addButton("Open folder", QMessageBox.ButtonRole.ActionRole)
+    folder.clicked.connect(
+        lambda: QDesktopServices.openUrl(QUrl.fromLocalFile(os.path.dirname(os.path.abspath(out))))
+    )
+    box.open()
+    window.export_done_box = box
 
 
 def export_landmarks_dialog(window) -> None:

@@ -11,12 +11,10 @@ bar; ``frame(t)`` is a dictionary lookup the GUI thread may call for every shown
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 from PySide6.QtCore import QObject, Signal
 
-from app.workers.engine import FrameRequest, PreviewComputer, PreviewSpec, open_clip
+from app.workers.engine import PreviewSpec, make_mode, open_clip, spec_sequence
 from tssw.render_cache import MiB, RenderAhead, RenderCache, fingerprint
 
 MEMORY_BYTES = 768 * MiB  # ~280 frames of 720p
@@ -24,28 +22,52 @@ DISK_BYTES = 3072 * MiB
 
 
 def spec_fingerprint(spec: PreviewSpec) -> str:
-    """What a rendered frame depends on (the MBA comparison and version do not count)."""
+    """What a rendered frame depends on (the MBA comparison, the preview's warm-up and
+    the version do not count: an undo back to cached parameters hits)."""
     return fingerprint(
-        spec.mode, spec.mode_params, spec.alpha, spec.beta, spec.method, spec.warmup,
-        spec.points, spec.forehead_anchors,
+        spec.mode, spec.mode_params, spec.alpha, spec.beta, spec.method, spec.points,
+        spec.forehead_anchors,
     )  # fmt: skip
 
 
-class SpecRenderer:
-    """``render(t) -> (H, W, 3) uint8 BGR``: the edited frame for one spec, on its own
-    reader, through the preview's per-frame pipeline (consecutive frames continue the
-    warper's state, as the export does)."""
+class ExportRenderer:
+    """``render(t) -> (H, W, 3) uint8 BGR``: frame ``t`` exactly as the export renders it
+    (``tssw.pipeline.FrameRenderer`` on the same landmark sequence, mode and method), on
+    its own reader. Built on the render thread: preparing the mode and the track costs a
+    pass over the clip's landmarks.
 
-    def __init__(self, spec: PreviewSpec, path: str) -> None:
-        reader, info = open_clip(path)
-        self.computer = PreviewComputer(reader, info)
-        self.spec = dataclasses.replace(spec, compare_mba=False)
+    A stateful (TSSW) method is warmed up from where the export's state would start (the
+    clip's start or the last faceless frame before ``t``), once: consecutive frames
+    continue it, as the export does.
+    """
+
+    def __init__(self, spec: PreviewSpec, info, confidence: np.ndarray,
+                 corrected: np.ndarray) -> None:  # fmt: skip
+        from tssw.pipeline import FrameRenderer, prepare_clip
+
+        seq = spec_sequence(info, spec, confidence, corrected)
+        self.mode = make_mode(spec.mode, dict(spec.mode_params))
+        clip, _ = prepare_clip(seq, (info.height, info.width), float(info.fps), spec.method)
+        self.mode.prepare(clip)
+        self.renderer = FrameRenderer(clip, self.mode, spec.method, spec.alpha, spec.beta)
+        self.reader, _ = open_clip(info.path)
+        self._last = -2
 
     def render(self, t: int) -> np.ndarray:
-        return self.computer.preview(FrameRequest(t, self.spec), self.spec.warmup).edited
+        r = self.renderer
+        if r.stateful and t != self._last + 1:
+            start = t
+            while start > 0 and r.weight(start - 1) > 0:
+                start -= 1
+            for s in range(start, t):
+                r.advance(s)
+        self._last = t
+        out, _ = r.render(t, self.reader.frame(t))
+        return out
 
     def close(self) -> None:
-        self.computer.close()
+        self.reader.close()
+        getattr(self.mode, "close", lambda: None)()
 
 
 class RenderService(QObject):
@@ -87,14 +109,17 @@ class RenderService(QObject):
         self.cache.invalidate(keep=fp)
         return True
 
-    def start(self, spec: PreviewSpec, path: str, frame_bytes: int, a: int, b: int,
-              playhead: int) -> None:  # fmt: skip
+    def start(self, spec: PreviewSpec, info, confidence: np.ndarray, corrected: np.ndarray,
+              a: int, b: int, playhead: int) -> None:  # fmt: skip
         """Render frames ``a <= t < b`` for ``spec`` from ``playhead`` on, looping; at most
-        what the cache holds, so the frames about to be shown are never evicted."""
+        what the cache holds, so the frames about to be shown are never evicted.
+        ``confidence`` and ``corrected`` are (T,) snapshots of the project's."""
         self.retarget(spec)
-        limit = max(1, int(0.9 * self.cache.capacity(frame_bytes)))
+        limit = max(1, int(0.9 * self.cache.capacity(info.width * info.height * 3)))
+        confidence, corrected = np.array(confidence), np.array(corrected)
         self.ahead.move(playhead)
-        self.ahead.set_job(self.fp, lambda: SpecRenderer(spec, path), a, b, True, limit)
+        self.ahead.set_job(self.fp, lambda: ExportRenderer(spec, info, confidence, corrected),
+                           a, b, True, limit)  # fmt: skip
 
     def stop_rendering(self) -> None:
         self.ahead.clear()

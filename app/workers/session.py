@@ -291,8 +291,9 @@ class Session(QObject):
             except ValueError:
                 self.render.retarget(spec)  # nothing to render until the input is given
                 return
-        frame_bytes = p.info.width * p.info.height * 3
-        self.render.start(spec, p.info.path, frame_bytes, p.in_point, p.out_point + 1,
+        corrected = np.zeros(p.frame_count, bool)
+        corrected[p.corrected_frames()] = True
+        self.render.start(spec, p.info, p.confidence, corrected, p.in_point, p.out_point + 1,
                           p.current_frame)  # fmt: skip
 
     # ---- warp analysis (per-frame curves) ------------------------------------------------
