@@ -10,7 +10,18 @@ writer), opened in the real window, analysed, then:
 - scrub latency: random frames are requested, the time until each is shown;
 - the longest GUI-thread stall, from a 5 ms QTimer watchdog running throughout.
 
+Then a long-GOP 720p clip (a keyframe every 250 frames, made with PyAV from the shared
+``liveportrait/s18.mp4``, or from the upscaled sample when that is absent) is opened:
+
+- scrub latency once its all-intra proxy is in use (and how long the proxy took);
+- playback of a cached in/out range: achieved fps, share of frames shown edited, the
+  longest GUI stall while playing;
+- the longest GUI stall while the whole clip exports in the background.
+
 Targets (issue 5): preview within 50 ms at 720p, scrub within 50 ms, stall < 100 ms.
+Targets (issue 10): scrub median <= 50 ms and worst <= 150 ms on a long-GOP 720p clip; no
+GUI stall > 100 ms during playback or export; a cached range plays 100% edited frames at
+the clip's rate.
 """
 
 from __future__ import annotations
@@ -24,6 +35,8 @@ import time
 import numpy as np
 
 SAMPLE = os.path.join(os.path.dirname(__file__), "..", "resources/sample/grid_bbaf2n.mpg")
+LONG_GOP_SOURCE = "/work/shared/data/videos/liveportrait/s18.mp4"
+LONG_GOP = 250
 
 
 def make_720p(path: str, frames: int) -> None:
@@ -40,6 +53,111 @@ def make_720p(path: str, frames: int) -> None:
             canvas[:, 190:1090] = big
             writer.write(canvas)
         writer.close()
+
+
+def make_long_gop(path: str, fallback_720p: str) -> str:
+    """Re-encode a 720p clip with a keyframe every LONG_GOP frames (audio kept); returns
+    what it was made from."""
+    from tssw.video import VideoWriter, open_video
+
+    src = LONG_GOP_SOURCE if os.path.isfile(LONG_GOP_SOURCE) else fallback_720p
+    with open_video(src) as reader:
+        info = reader.info
+        writer = VideoWriter(path, info.width, info.height, info.fps, crf=23,
+                             audio_source=src if info.has_audio else None,
+                             keyframe_seconds=LONG_GOP / float(info.fps))  # fmt: skip
+        for _, frame in reader.frames():
+            writer.write(frame)
+        writer.close()
+    return src
+
+
+def _scrub(app, win, count: int, seed: int = 1) -> list[float]:
+    """Milliseconds from set_frame to the frame shown, for random frames."""
+    rng = np.random.default_rng(seed)
+    shown, times = {}, []
+    win.session.frame_shown.connect(lambda t, *_: shown.__setitem__("t", t))
+    for t in rng.integers(0, win.project.frame_count, count):
+        t = int(t)
+        if t == win.project.current_frame:
+            continue
+        shown.clear()
+        t0 = time.perf_counter()
+        win.project.set_frame(t)
+        wait(app, lambda t=t: shown.get("t") == t, 10)
+        times.append(1e3 * (time.perf_counter() - t0))
+    return times
+
+
+def long_gop_figures(app, folder: str, fallback_720p: str, quick: bool) -> dict:
+    """Open a long-GOP 720p clip in a fresh window and measure scrub, playback, export."""
+    from app.window import MainWindow
+    from app.workers.export import start_export
+    from tssw.video import open_video
+    from tssw.video.proxy import longest_gop
+
+    clip = os.path.join(folder, "long_gop_720p.mp4")
+    src = make_long_gop(clip, fallback_720p)
+    os.environ["TSSW_PROXIES"] = os.path.join(folder, "proxies")  # made now, not reused
+    with open_video(clip) as r:
+        gop, info = longest_gop(r), r.info
+    win = MainWindow(quiet=True, allow_gl=False)
+    win.resize(1500, 950)
+    win.show()
+    s, p = win.session, win.project
+    t0 = time.perf_counter()
+    win.open_path(clip)
+    wait(app, lambda: not s.opening, 300)
+    wait(app, lambda: s.proxy_in_use, 600)
+    proxy_s = time.perf_counter() - t0
+    wait(app, lambda: s.analysis_worker is None, 900)
+    wait(app, lambda: s.warp_worker is None, 900)
+    scrub = _scrub(app, win, 10 if quick else 30)
+    # Playback of a cached 2 s in/out range, looped twice.
+    fps = float(info.fps)
+    a = int(p.frame_count * 0.3)
+    b = min(p.frame_count - 1, a + int(round(2 * fps)) - 1)
+    p.set_frame(a)
+    p.set_in_point(a)
+    p.set_out_point(b)
+    t0 = time.perf_counter()
+    wait(app, lambda: win.timeline.cached_frames()[a : b + 1].all(), 900)
+    cache_s = time.perf_counter() - t0
+    dog = Watchdog()
+    dog.start()
+    win.toggle_play()
+    wait(app, lambda: False, 2 * (b - a + 1) / fps)
+    achieved, edited = win.playback.achieved_fps, win.playback.edited_fraction
+    win.toggle_play()
+    stall_play = dog.worst
+    # Export of the whole clip in the background, the GUI thread watched meanwhile.
+    p.set_in_point(0)
+    p.set_out_point(p.frame_count - 1)
+    dog.worst = 0.0
+    dog.last = time.perf_counter()
+    t0 = time.perf_counter()
+    job = start_export(win, os.path.join(folder, "long_gop_edited.mp4"), (0, p.frame_count))
+    wait(app, lambda: job is None or job.ended, 1800)
+    export_s = time.perf_counter() - t0
+    stall_export = dog.worst
+    dog.timer.stop()
+    win.close()
+    return {
+        "long_gop_clip": f"{info.width}x{info.height}, {info.frame_count} frames, longest GOP "
+        f"{gop} (from {os.path.basename(src)})",
+        "long_gop_proxy_ready_s": proxy_s,
+        "long_gop_scrub_ms_median": float(np.median(scrub)),
+        "long_gop_scrub_ms_max": float(np.max(scrub)),
+        "playback_cache_fill_s": cache_s,
+        "playback_frames": b - a + 1,
+        "playback_fps": achieved,
+        "playback_target_fps": fps,
+        "playback_edited_fraction": edited,
+        "longest_gui_stall_during_playback_ms": 1e3 * stall_play,
+        "export_s": export_s,
+        "export_ok": job is not None and job.result is not None,
+        "longest_gui_stall_during_export_ms": 1e3 * stall_export,
+    }
 
 
 class Watchdog:
@@ -76,6 +194,8 @@ def wait(app, cond, timeout: float) -> bool:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true", help="fewer repetitions")
+    parser.add_argument("--no-long-gop", action="store_true",
+                        help="skip the long-GOP clip (scrub, playback, export)")  # fmt: skip
     args = parser.parse_args(argv)
     os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
     from PySide6.QtWidgets import QApplication
@@ -170,6 +290,23 @@ def main(argv=None) -> int:
           f"(longest GUI stall meanwhile {1e3 * stall_opening:.1f} ms)")  # fmt: skip
     print(f"  detector load            {load_ms:7.1f} ms once at startup, before the window shows")
     print(f"  closing the window       {close_ms:7.1f} ms (stops the workers)")
+    if args.no_long_gop:
+        return 0
+    g = long_gop_figures(app, folder, clip, args.quick)
+    figures.update(g)
+    print(f"Long-GOP 720p clip: {g['long_gop_clip']}")
+    print(f"  scrub -> frame shown     {g['long_gop_scrub_ms_median']:7.1f} ms "
+          f"(max {g['long_gop_scrub_ms_max']:.1f}; targets 50 / 150; all-intra proxy "
+          f"in use {g['long_gop_proxy_ready_s']:.1f} s after opening)")  # fmt: skip
+    print(f"  playback of a cached range {g['playback_fps']:5.1f} / "
+          f"{g['playback_target_fps']:.1f} fps, {100 * g['playback_edited_fraction']:.0f}% "
+          f"of frames edited ({g['playback_frames']} frames rendered ahead in "
+          f"{g['playback_cache_fill_s']:.1f} s)")  # fmt: skip
+    print(f"  longest GUI stall        {g['longest_gui_stall_during_playback_ms']:7.1f} ms "
+          "playing (target < 100)")  # fmt: skip
+    print(f"  longest GUI stall        {g['longest_gui_stall_during_export_ms']:7.1f} ms "
+          f"exporting the clip in the background ({g['export_s']:.1f} s, "
+          f"{'ok' if g['export_ok'] else 'FAILED'}; target < 100)")  # fmt: skip
     return 0
 
 

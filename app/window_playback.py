@@ -45,7 +45,7 @@ class PlaybackWiring:
         self.playback.audio.set_clip(info.path, info.has_audio)
 
     def _playing(self, on: bool) -> None:
-        self.session.playing = on
+        self.session.set_playing(on)
         if not on:
             fraction = self.playback.edited_fraction
             done = "" if fraction != fraction else f" (last play: {100 * fraction:.0f}% edited)"

@@ -9,6 +9,8 @@ import time
 import cv2
 import numpy as np
 
+from app.workers.export import start_export
+
 # Fixtures (pytest finds them as module globals): a window, isolated settings, no threads.
 from tests.app_fixtures import (  # noqa: E402, F401
     isolated_settings,
@@ -16,7 +18,6 @@ from tests.app_fixtures import (  # noqa: E402, F401
     open_sample,
     window,
 )
-from app.workers.export import start_export
 
 A, B = 20, 44  # the in/out range played (inclusive)
 

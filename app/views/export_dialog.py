@@ -44,7 +44,10 @@ class ExportSettings:
         """Output (width, height), even, or None for the source's size."""
         if self.scale >= 1.0:
             return None
-        return (max(2, round(width * self.scale / 2) * 2), max(2, round(height * self.scale / 2) * 2))
+        return (
+            max(2, round(width * self.scale / 2) * 2),
+            max(2, round(height * self.scale / 2) * 2),
+        )
 
 
 def load_settings(store) -> ExportSettings:

@@ -31,10 +31,14 @@ def landmark_sequence(project, spec):
     return spec_sequence(project.info, spec, project.confidence, corrected)
 
 
-def _render(path, out, spec, seq, frame_range, emitter, cancel, crf, output_size):
-    """Worker body: write the landmarks to a temporary file and render with them."""
+def _render(info, out, spec, track, frame_range, emitter, cancel, crf, output_size):
+    """Worker body: write the landmarks (``track``: the project's (T,) confidence and
+    corrected-frame snapshots) to a temporary file and render with them."""
     from tssw.landmarks import io
     from tssw.pipeline import render
+
+    path = info.path
+    seq = spec_sequence(info, spec, *track)  # propagating the forehead: not on the GUI
 
     try:  # below the GUI thread: the editor must stay fluid while it exports
         os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), 5)
@@ -77,10 +81,12 @@ class Export(QObject):
         self.result: dict | None = None
         self.ended = False  # finished was emitted
         self._last_report = 0.0
-        seq = landmark_sequence(p, spec)
+        corrected = np.zeros(p.frame_count, bool)
+        corrected[p.corrected_frames()] = True
+        track = (np.array(p.confidence), corrected)
         # errors reach the user through _failed (a cancel included), not re-raised in Qt
         worker = thread_worker(_render, start_thread=False, ignore_errors=True)(
-            p.info.path, out, spec, seq, frame_range, self, self.cancel, int(crf), output_size
+            p.info, out, spec, track, frame_range, self, self.cancel, int(crf), output_size
         )
         worker.returned.connect(self._done)
         worker.errored.connect(self._failed)

@@ -86,7 +86,7 @@ class Session(QObject):
         self._last_answered = None
         p = self.project
         p.frame_changed.connect(lambda _: self.request())
-        p.frame_changed.connect(self.render.move)
+        p.frame_changed.connect(self._render_follows)
         p.range_changed.connect(self._render_timer.start)
         p.params_changed.connect(self._on_params)
         p.edits_changed.connect(lambda _: self._on_params())
@@ -276,6 +276,21 @@ class Session(QObject):
             self.status.emit(item[1])
 
     # ---- render cache --------------------------------------------------------------------
+    def _render_follows(self, t: int) -> None:
+        """The playhead moved: rendering follows it. While the user scrubs or steps it
+        pauses (the frame and preview workers need the cores) and resumes once they stop;
+        during playback it runs on."""
+        self.render.move(t)
+        if not self.playing and self.analysis_worker is None:
+            self.render.stop_rendering()
+            self._render_timer.start()
+
+    def set_playing(self, on: bool) -> None:
+        self.playing = bool(on)
+        if on:
+            self._render_timer.stop()
+            self.start_render()
+
     def start_render(self) -> None:
         """Render the in/out range ahead of the playhead for the current parameters (after
         the landmark analysis, and once the user has settled on a value)."""

@@ -208,10 +208,11 @@ class PreviewService(QObject):
             worker.start()
 
     def use_proxy(self, reader) -> None:
-        """Show frames from ``reader`` (a scrub proxy of the clip) from now on; previews
-        keep reading the clip itself, so what is edited is the real pixels."""
+        """Show frames from ``reader`` (a scrub proxy of the clip) from now on. The paused
+        preview is computed on the frame shown (the proxy's, ~1 grey level from the clip's):
+        decoding the clip's long GOP again for each scrub frame would take the cores the
+        scrub needs. The render cache and the export read the clip itself."""
         if self._slots:
-            self._computer.shared_frames = None
             self.frames.swap(reader)
         else:
             reader.close()
