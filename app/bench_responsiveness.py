@@ -129,17 +129,16 @@ def long_gop_figures(app, folder: str, fallback_720p: str, quick: bool) -> dict:
     wait(app, lambda: False, 2 * (b - a + 1) / fps)
     achieved, edited = win.playback.achieved_fps, win.playback.edited_fraction
     win.toggle_play()
-    stall_play = dog.worst
+    stall_play, own_play = dog.worst, dog.worst_own
     # Export of the whole clip in the background, the GUI thread watched meanwhile.
     p.set_in_point(0)
     p.set_out_point(p.frame_count - 1)
-    dog.worst = 0.0
-    dog.last = time.perf_counter()
+    dog.reset()
     t0 = time.perf_counter()
     job = start_export(win, os.path.join(folder, "long_gop_edited.mp4"), (0, p.frame_count))
     wait(app, lambda: job is None or job.ended, 1800)
     export_s = time.perf_counter() - t0
-    stall_export = dog.worst
+    stall_export, own_export = dog.worst, dog.worst_own
     dog.timer.stop()
     win.close()
     return {
@@ -154,31 +153,45 @@ def long_gop_figures(app, folder: str, fallback_720p: str, quick: bool) -> dict:
         "playback_target_fps": fps,
         "playback_edited_fraction": edited,
         "longest_gui_stall_during_playback_ms": 1e3 * stall_play,
+        "longest_own_stall_during_playback_ms": 1e3 * own_play,
         "export_s": export_s,
         "export_ok": job is not None and job.result is not None,
         "longest_gui_stall_during_export_ms": 1e3 * stall_export,
+        "longest_own_stall_during_export_ms": 1e3 * own_export,
+        "load_average": os.getloadavg()[0],
     }
 
 
 class Watchdog:
-    """A 5 ms timer; the largest gap between ticks is the longest GUI-thread stall."""
+    """A 5 ms timer; the largest gap between ticks is the longest GUI-thread stall.
+
+    ``worst_own`` only counts gaps during which this process itself kept a core at least
+    half busy (its worker threads holding the GIL, or the GUI thread working): on a shared
+    machine the others are mostly the OS running other processes instead of this one.
+    """
 
     def __init__(self) -> None:
         from PySide6.QtCore import QTimer
 
         self.timer = QTimer(interval=5)
         self.timer.timeout.connect(self._tick)
-        self.last = time.perf_counter()
-        self.worst = 0.0
+        self.reset()
+
+    def reset(self) -> None:
+        self.last, self.last_cpu = time.perf_counter(), time.process_time()
+        self.worst = self.worst_own = 0.0
 
     def start(self) -> None:
-        self.last = time.perf_counter()
+        self.reset()
         self.timer.start()
 
     def _tick(self) -> None:
-        now = time.perf_counter()
-        self.worst = max(self.worst, now - self.last)
-        self.last = now
+        now, cpu = time.perf_counter(), time.process_time()
+        gap = now - self.last
+        self.worst = max(self.worst, gap)
+        if cpu - self.last_cpu >= 0.5 * gap:
+            self.worst_own = max(self.worst_own, gap)
+        self.last, self.last_cpu = now, cpu
 
 
 def wait(app, cond, timeout: float) -> bool:
@@ -303,10 +316,13 @@ def main(argv=None) -> int:
           f"of frames edited ({g['playback_frames']} frames rendered ahead in "
           f"{g['playback_cache_fill_s']:.1f} s)")  # fmt: skip
     print(f"  longest GUI stall        {g['longest_gui_stall_during_playback_ms']:7.1f} ms "
-          "playing (target < 100)")  # fmt: skip
+          f"playing ({g['longest_own_stall_during_playback_ms']:.1f} with the editor's own "
+          "threads busy; target < 100)")  # fmt: skip
     print(f"  longest GUI stall        {g['longest_gui_stall_during_export_ms']:7.1f} ms "
-          f"exporting the clip in the background ({g['export_s']:.1f} s, "
+          f"exporting in the background ({g['longest_own_stall_during_export_ms']:.1f} with "
+          f"the editor's own threads busy; {g['export_s']:.1f} s, "
           f"{'ok' if g['export_ok'] else 'FAILED'}; target < 100)")  # fmt: skip
+    print(f"  (machine load average {g['load_average']:.1f} on {os.cpu_count()} cores)")
     return 0
 
 

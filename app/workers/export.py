@@ -8,7 +8,6 @@ the engine's JSON, and the per-frame measurements.
 from __future__ import annotations
 
 import os
-import tempfile
 import threading
 import time
 
@@ -32,30 +31,12 @@ def landmark_sequence(project, spec):
 
 
 def _render(info, out, spec, track, frame_range, emitter, cancel, crf, output_size):
-    """Worker body: write the landmarks (``track``: the project's (T,) confidence and
-    corrected-frame snapshots) to a temporary file and render with them."""
-    from tssw.landmarks import io
-    from tssw.pipeline import render
+    """Worker body: the render runs in a child process (see ``export_process``)."""
+    from app.workers.export_process import run_export
 
-    path = info.path
-    seq = spec_sequence(info, spec, *track)  # propagating the forehead: not on the GUI
-
-    try:  # below the GUI thread: the editor must stay fluid while it exports
-        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), 5)
-    except (AttributeError, OSError):
-        pass
-    fd, tmp = tempfile.mkstemp(suffix=".json", prefix="tssw-studio-landmarks-")
-    os.close(fd)
-    try:
-        io.save_json(seq, tmp)
-        return render(
-            path, out, spec.mode, mode_kwargs(spec.mode, dict(spec.mode_params)),
-            landmarks=tmp, method=spec.method, alpha=spec.alpha, beta=spec.beta,
-            frame_range=frame_range, progress=emitter.report, cancel=cancel, crf=crf,
-            output_size=output_size,
-        )  # fmt: skip
-    finally:
-        os.unlink(tmp)
+    job = {"info": info, "spec": spec, "track": track, "out": out,
+           "frame_range": frame_range, "crf": crf, "output_size": output_size}  # fmt: skip
+    return run_export(job, emitter.report, cancel)
 
 
 class Export(QObject):
@@ -185,6 +166,7 @@ def start_export(window, out: str, frame_range: tuple[int, int], crf: int = 18,
 
     def ended(ok: bool, text: str) -> None:
         job.ended = True
+        window.session.set_exporting(False)
         window.statusBar().removeWidget(widget)
         widget.deleteLater()
         if ok:
@@ -193,6 +175,7 @@ def start_export(window, out: str, frame_range: tuple[int, int], crf: int = 18,
             window.notify("Export", text)
 
     job.finished.connect(ended)
+    window.session.set_exporting(True)
     window.export_job = job
     return job
 

@@ -74,6 +74,7 @@ class Session(QObject):
         self.render = RenderService(self)
         self.render.failed.connect(lambda text: self.status.emit(f"render cache: {text}"))
         self.playing = False  # set by the window's playback: cached frames skip previews
+        self.exporting = False  # rendering ahead waits while an export runs
         self._render_timer = QTimer(self, singleShot=True, interval=400)
         self._render_timer.timeout.connect(self.start_render)
         self._open_serial = 0
@@ -285,6 +286,15 @@ class Session(QObject):
             self.render.stop_rendering()
             self._render_timer.start()
 
+    def set_exporting(self, on: bool) -> None:
+        """While an export runs it has the cores: rendering ahead stops, and resumes after."""
+        self.exporting = bool(on)
+        if on:
+            self._render_timer.stop()
+            self.render.stop_rendering()
+        else:
+            self._render_timer.start()
+
     def set_playing(self, on: bool) -> None:
         self.playing = bool(on)
         if on:
@@ -297,6 +307,9 @@ class Session(QObject):
         p = self.project
         spec = self.spec()
         if spec is None or p.info is None or self.analysis_worker is not None:
+            return
+        if self.exporting:
+            self.render.retarget(spec)
             return
         if p.mode == "makeup" or p.mode == "replacement":
             try:

@@ -1,0 +1,96 @@
+"""The export's render in its own process, so the editor's GUI thread never waits for it.
+
+``tssw.pipeline.render`` runs three busy threads (decode, warp, encode) that hold the GIL
+for tens of milliseconds at a time; in the editor's process that froze the GUI thread for
+up to ~400 ms during an export (measured: a 5 ms sleep loop beside a 720p render). In a
+spawned child the editor keeps its interpreter to itself, as Shotcut's exports run in a
+separate melt process. :func:`run_export` is called on a worker thread of the editor: it
+starts the child, relays its progress, passes a cancel on, and returns the render's stats
+or raises its error (one line) or :class:`tssw.errors.Cancelled`.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import queue
+import tempfile
+import time
+
+from tssw.errors import Cancelled, TsswError
+
+
+def _child(job: dict, messages, cancel) -> None:
+    """The child's body: landmarks to a temporary JSON file, then ``render`` with them."""
+    try:  # below the editor: the user's interaction comes first
+        os.nice(5)
+    except (AttributeError, OSError):
+        pass
+    from app.workers.engine import mode_kwargs, spec_sequence
+    from tssw.landmarks import io
+    from tssw.pipeline import render
+
+    last = [0.0]
+
+    def progress(done: int, total: int) -> None:
+        now = time.perf_counter()
+        if done == total or now - last[0] >= 0.1:  # 10 messages a second at most
+            last[0] = now
+            messages.put(("progress", done, total))
+
+    spec, info = job["spec"], job["info"]
+    fd, tmp = tempfile.mkstemp(suffix=".json", prefix="tssw-studio-landmarks-")
+    os.close(fd)
+    try:
+        io.save_json(spec_sequence(info, spec, *job["track"]), tmp)
+        stats = render(
+            info.path, job["out"], spec.mode, mode_kwargs(spec.mode, dict(spec.mode_params)),
+            landmarks=tmp, method=spec.method, alpha=spec.alpha, beta=spec.beta,
+            frame_range=job["frame_range"], progress=progress, cancel=cancel,
+            crf=job["crf"], output_size=job["output_size"],
+        )  # fmt: skip
+        messages.put(("done", stats))
+    except Cancelled as exc:
+        messages.put(("cancelled", str(exc)))
+    except (TsswError, ValueError, OSError) as exc:
+        messages.put(("error", str(exc)))
+    except Exception as exc:  # an unexpected failure still reaches the user as one line
+        messages.put(("error", f"{type(exc).__name__}: {exc}"))
+    finally:
+        os.unlink(tmp)
+
+
+def run_export(job: dict, progress, cancel) -> dict:
+    """Render ``job`` (``info``, ``spec``, ``track``, ``out``, ``frame_range``, ``crf``,
+    ``output_size``) in a child process; ``progress(done, total)`` is called on this
+    thread; when ``cancel`` (an Event) is set the child stops and Cancelled is raised."""
+    ctx = mp.get_context("spawn")  # no fork of a Qt process
+    messages, child_cancel = ctx.Queue(), ctx.Event()
+    proc = ctx.Process(target=_child, args=(job, messages, child_cancel), daemon=True)
+    proc.start()
+    try:
+        while True:
+            if cancel.is_set():
+                child_cancel.set()
+            try:
+                item = messages.get(timeout=0.1)
+            except queue.Empty:
+                if not proc.is_alive() and messages.empty():
+                    code = proc.exitcode
+                    raise TsswError(f"the export stopped unexpectedly (exit {code})") from None
+                continue
+            kind = item[0]
+            if kind == "progress":
+                progress(item[1], item[2])
+            elif kind == "done":
+                return item[1]
+            elif kind == "cancelled":
+                raise Cancelled("export cancelled; nothing was written")
+            else:
+                raise TsswError(item[1])
+    finally:
+        proc.join(10)
+        if proc.is_alive():
+            proc.kill()
+            proc.join()
+        messages.close()
