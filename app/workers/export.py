@@ -132,6 +132,13 @@ def export_dialog(window) -> ExportDialog | None:
             return
         if not s.path.lower().endswith(".mp4"):
             s.path += ".mp4"
+        if os.path.exists(s.path) and not window.quiet:
+            answer = QMessageBox.question(
+                window, "Export", f"{os.path.basename(s.path)} exists. Replace it?",
+                QMessageBox.StandardButton.Yes | QMessageBox.StandardButton.Cancel,
+            )  # fmt: skip
+            if answer != QMessageBox.StandardButton.Yes:
+                return
         save_settings(store, s)
         frames = (p.in_point, p.out_point + 1) if s.use_range and in_out else (0, p.frame_count)
         start_export(window, s.path, frames, s.crf, s.size(p.info.width, p.info.height))

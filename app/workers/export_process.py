@@ -48,6 +48,7 @@ def _child(job: dict, messages, cancel) -> None:
             landmarks=tmp, method=spec.method, alpha=spec.alpha, beta=spec.beta,
             frame_range=job["frame_range"], progress=progress, cancel=cancel,
             crf=job["crf"], output_size=job["output_size"],
+            overwrite=True,  # the editor asked before replacing
         )  # fmt: skip
         messages.put(("done", stats))
     except Cancelled as exc:

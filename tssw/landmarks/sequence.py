@@ -1,8 +1,8 @@
 """A video's landmark track: :class:`LandmarkSequence` and the identity of its video.
 
 A sequence remembers which video it belongs to (name, size, frame count, exact rate and a
-content hash of the file's first MiB plus its size), so a landmarks file is never applied to
-the wrong clip: :meth:`LandmarkSequence.validate_for` says what does not match.
+BLAKE3 hash of the whole file), so a landmarks file is never applied to the wrong clip:
+:meth:`LandmarkSequence.validate_for` says what does not match.
 """
 
 from __future__ import annotations
@@ -17,15 +17,41 @@ import numpy as np
 from tssw.errors import LandmarkError
 
 HASH_BYTES = 1 << 20
+_CHUNK = 8 << 20
+_memo: dict = {}  # (path, size, mtime_ns, inode) -> digest: a file is hashed once per process
 
 
 def file_hash(path: str) -> str:
-    """``sha256:<hex>`` of the file's size and first MiB: cheap, and unique in practice."""
+    """``blake3:<hex>`` of the whole file (it streams at GB/s, several threads)."""
+    import blake3
+
+    st = os.stat(path)
+    memo_key = (os.path.realpath(path), st.st_size, st.st_mtime_ns, st.st_ino)
+    if memo_key in _memo:
+        return _memo[memo_key]
+    h = blake3.blake3(max_threads=blake3.blake3.AUTO)
+    with open(path, "rb") as fh:
+        while chunk := fh.read(_CHUNK):
+            h.update(chunk)
+    digest = "blake3:" + h.hexdigest()
+    _memo[memo_key] = digest
+    return digest
+
+
+def legacy_file_hash(path: str) -> str:
+    """The first versions' ``sha256:`` of the size and first MiB (older files carry it)."""
     h = hashlib.sha256()
     h.update(str(os.path.getsize(path)).encode())
     with open(path, "rb") as fh:
         h.update(fh.read(HASH_BYTES))
     return "sha256:" + h.hexdigest()
+
+
+def same_content(path: str, digest: str) -> bool:
+    """True if the file at ``path`` has ``digest`` (either hash kind)."""
+    if digest.startswith("sha256:"):
+        return legacy_file_hash(path) == digest
+    return file_hash(path) == digest
 
 
 @dataclass(frozen=True)
@@ -43,7 +69,7 @@ class VideoIdentity:
     fps : Fraction
         Exact frame rate (e.g. 30000/1001).
     content_hash : str or None
-        :func:`file_hash` of the file, None when unknown (e.g. built from frames in memory).
+        :func:`file_hash` of the file (``sha256:`` in files of the first versions), None when unknown (e.g. built from frames in memory).
     """
 
     name: str
@@ -112,6 +138,11 @@ class LandmarkSequence:
         Frames whose forehead points were placed (automatically or by hand); the other
         frames' forehead points follow the latest anchor before them
         (:func:`tssw.landmarks.forehead.propagate_forehead`).
+    point_confidence : (T, 68) float64 in [0, 1]
+        Per-point confidence, low where a face part is covered
+        (:mod:`tssw.landmarks.occlusion`); defaults to each frame's ``confidence``.
+    cuts : list of int
+        Frames where a new shot starts (frame 0 is never listed).
     """
 
     video: VideoIdentity
@@ -122,6 +153,8 @@ class LandmarkSequence:
     corrected: np.ndarray = None
     meta: dict = field(default_factory=dict)
     forehead_anchors: list = field(default_factory=list)
+    point_confidence: np.ndarray = None
+    cuts: list = field(default_factory=list)
 
     def __post_init__(self):
         self.points = np.asarray(self.points, dtype=np.float64)
@@ -141,17 +174,24 @@ class LandmarkSequence:
         self.track_id = np.asarray(self.track_id, dtype=np.int64)
         self.forehead = np.asarray(self.forehead, dtype=np.float64)
         self.corrected = np.asarray(self.corrected, dtype=bool)
+        if self.point_confidence is None:
+            self.point_confidence = np.repeat(self.confidence[:, None], 68, axis=1)
+        self.point_confidence = np.asarray(self.point_confidence, dtype=np.float64)
         for name, arr, shape in (
             ("confidence", self.confidence, (t,)),
             ("track_id", self.track_id, (t,)),
             ("forehead", self.forehead, (t, 7, 2)),
             ("corrected", self.corrected, (t,)),
+            ("point_confidence", self.point_confidence, (t, 68)),
         ):
             if arr.shape != shape:
                 raise LandmarkError(f"{name} must have shape {shape}, got {arr.shape}")
         self.forehead_anchors = sorted({int(k) for k in self.forehead_anchors})
         if any(not 0 <= k < t for k in self.forehead_anchors):
             raise LandmarkError(f"forehead anchors {self.forehead_anchors} outside 0..{t - 1}")
+        self.cuts = sorted({int(k) for k in self.cuts})
+        if any(not 0 < k < t for k in self.cuts):
+            raise LandmarkError(f"shot cuts {self.cuts} outside 1..{t - 1}")
 
     # -- editing -------------------------------------------------------------------------
     def refresh_forehead(self, method: str = "similarity", smooth: float = 1.5) -> None:
@@ -192,6 +232,7 @@ class LandmarkSequence:
         self.points[frame] = pts
         self.corrected[frame] = True
         self.confidence[frame] = 1.0 if np.isfinite(pts).all() else 0.0
+        self.point_confidence[frame] = self.confidence[frame]
         if self.track_id[frame] < 0 and np.isfinite(pts).all():
             self.track_id[frame] = int(self.meta.get("track", 0))
         if self.forehead_anchors:
@@ -228,7 +269,12 @@ class LandmarkSequence:
                 f"this video is {int(video_info.width)}x{int(video_info.height)}"
             )
         path = path or getattr(video_info, "path", None)
-        if v.content_hash and path and os.path.isfile(path) and file_hash(path) != v.content_hash:
+        if (
+            v.content_hash
+            and path
+            and os.path.isfile(path)
+            and not same_content(path, str(v.content_hash))
+        ):
             why.append(f"the file content differs from the video it was made for ({v.name!r})")
         if why:
             target = os.path.basename(path) if path else "this video"
@@ -236,12 +282,15 @@ class LandmarkSequence:
 
     @classmethod
     def from_results(cls, video: VideoIdentity, results, meta: dict | None = None):
-        """Collect tracker results (objects with index, points, confidence, track_id) into a
-        sequence; frames the results do not cover stay missing."""
+        """Collect tracker results (objects with index, points, confidence, track_id, and
+        optionally point_confidence and cut) into a sequence; frames the results do not
+        cover stay missing."""
         t = video.frame_count
         pts = np.full((t, 68, 2), np.nan)
         confidence = np.zeros(t)
+        point_conf = np.zeros((t, 68))
         track = np.full(t, -1)
+        cuts = []
         seen = 0
         for r in results:
             if not 0 <= r.index < t:
@@ -249,7 +298,19 @@ class LandmarkSequence:
                     f"frame {r.index} is beyond the video's {t} frames: the frame count is wrong"
                 )
             pts[r.index], confidence[r.index], track[r.index] = r.points, r.confidence, r.track_id
+            pc = getattr(r, "point_confidence", None)
+            point_conf[r.index] = r.confidence if pc is None else pc
+            if getattr(r, "cut", False) and r.index > 0:
+                cuts.append(int(r.index))
             seen += 1
         if seen != t:
             raise LandmarkError(f"tracked {seen} frames but the video has {t}")
-        return cls(video, pts, confidence, track, meta=dict(meta or {}))
+        return cls(
+            video,
+            pts,
+            confidence,
+            track,
+            meta=dict(meta or {}),
+            point_confidence=point_conf,
+            cuts=cuts,
+        )

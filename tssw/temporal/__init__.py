@@ -5,6 +5,10 @@ The render, the batch and the editor's preview do not warp with the raw detector
 (zero-lag, face-aligned smoothing: :mod:`tssw.temporal.smooth`) and a per-frame edit
 strength that bridges short dropouts and fades the edit around longer ones
 (:mod:`tssw.temporal.gaps`).
+
+The tracker's side: :mod:`tssw.temporal.shots` finds shot cuts (colour histograms) and
+:mod:`tssw.temporal.identity` says who a face is (dlib's 128-D descriptor), so a track is
+kept on its person through losses and never taken over by another face.
 """
 
 from __future__ import annotations
@@ -14,14 +18,22 @@ from dataclasses import dataclass
 import numpy as np
 
 from tssw.temporal.gaps import TrackPlan, plan_track
+from tssw.temporal.identity import SAME_PERSON, Gallery, distance, face_descriptor
 from tssw.temporal.localpoly import smooth_track
+from tssw.temporal.shots import ShotDetector, detect_cuts
 from tssw.temporal.smooth import CausalSmoother, SmoothingSettings, smooth_points
 
 __all__ = [
+    "SAME_PERSON",
     "CausalSmoother",
+    "Gallery",
     "PreparedTrack",
+    "ShotDetector",
     "SmoothingSettings",
     "TrackPlan",
+    "detect_cuts",
+    "distance",
+    "face_descriptor",
     "plan_track",
     "prepare_track",
     "smooth_points",
