@@ -16,6 +16,7 @@ leaves nothing behind.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import time
 from pathlib import Path
 
@@ -80,6 +81,18 @@ def prepare_clip(seq, info_or_size, fps: float, method: str = DEFAULT_METHOD) ->
     track = prepare_track(seq, fps, smooth=smooth)
     return Clip(track.points, track.forehead, tuple(info_or_size), float(fps),
                 weight=track.weight), track.report  # fmt: skip
+
+
+def weighted_clip(clip: Clip, edit_weight: np.ndarray | None) -> Clip:
+    """``clip`` with its per-frame weight multiplied by ``edit_weight`` ((T,) or None)."""
+    if edit_weight is None:
+        return clip
+    w = np.asarray(edit_weight, dtype=np.float64)
+    if w.shape != (clip.n_frames,):
+        raise ValueError(f"edit_weight must have one value per frame ({clip.n_frames}), "
+                         f"got shape {w.shape}")  # fmt: skip
+    base = np.ones(clip.n_frames) if clip.weight is None else clip.weight
+    return dataclasses.replace(clip, weight=base * np.clip(w, 0.0, 1.0))
 
 
 class FrameRenderer:
@@ -257,6 +270,7 @@ def render(
     landmark_progress=None,
     overwrite: bool = False,
     output_size: tuple[int, int] | None = None,
+    edit_weight: np.ndarray | None = None,
 ) -> dict:
     """Render an edited copy of a video.
 
@@ -276,6 +290,8 @@ def render(
     overwrite : replace an existing ``output_path`` (otherwise OutputError).
     output_size : (width, height) of the written frames (rendered at the source's size,
         then scaled with area averaging); None keeps the source's size.
+    edit_weight : (T,) per-frame edit strength in [0, 1] over the whole video, multiplied
+        into the track's fades (keyframes: :func:`tssw.keyframes.edit_weight`).
 
     Returns
     -------
@@ -304,6 +320,7 @@ def render(
         seq = clip_landmarks(input_path, landmarks=landmarks, progress=landmark_progress,
                              cancel=cancel)  # fmt: skip
         clip, track = prepare_clip(seq, (info.height, info.width), float(info.fps), method)
+        clip = weighted_clip(clip, edit_weight)
         warnings = []
         if not seq.found[a:b].any():  # nothing to edit: copy through, whatever the mode
             warnings.append(f"no face found in frames {a}:{b}; the clip is copied unchanged")

@@ -92,6 +92,7 @@ def make_proxy(path, progress=None, cancel=None) -> Path:
             raise VideoError(f"{out.parent}: cannot create the proxy folder ({exc})") from None
         writer = VideoWriter(str(out), info.width, info.height, info.fps, crf=PROXY_CRF,
                              preset="ultrafast", keyframe_seconds=1 / float(info.fps),
+                             overwrite=True,  # a stale proxy (other frame count) goes
                              timestamps=reader.timestamps() if info.variable_frame_rate
                              else None)  # fmt: skip
         try:
