@@ -20,6 +20,7 @@ from PySide6.QtWidgets import (
 
 from app import actions
 from app.panels.editing import EditingPanel
+from app.panels.keyframes import KeyframePanel
 from app.panels.modes import ModePanel
 from app.panels.solver import SolverPanel, ViewPanel
 from app.project import files, undo
@@ -68,6 +69,7 @@ class MainWindow(FileActions, PlaybackWiring, QMainWindow):
         self.viewer = FrameViewer()
         self.setCentralWidget(self.viewer)
         self.mode_panel = ModePanel(p)
+        self.keyframe_panel = KeyframePanel(p)
         self.solver_panel = SolverPanel(p)
         self.view_panel = ViewPanel()
         self.edit_panel = EditingPanel(p)
@@ -103,7 +105,8 @@ class MainWindow(FileActions, PlaybackWiring, QMainWindow):
         right = Qt.DockWidgetArea.RightDockWidgetArea
         controls = QWidget()
         box = QVBoxLayout(controls)
-        for w in (self.mode_panel, self.solver_panel, self.view_panel, self.edit_panel):
+        for w in (self.mode_panel, self.keyframe_panel, self.solver_panel, self.view_panel,
+                  self.edit_panel):  # fmt: skip
             box.addWidget(w)
         box.addStretch(1)
         controls_dock = self._dock("Controls", controls, right, scroll=True)

@@ -53,6 +53,7 @@ def test_render_follows_the_keyframed_weight(tmp_path):
     common = dict(mode="expression", params={"c": c}, method="mba", frame_range=(5, 26), crf=0)
     render(SAMPLE, out_k, edit_weight=w, **common)
     render(SAMPLE, out_full, **common)
+
     def changed(a, b) -> int:  # pixels an edit moved (the lossless codec's floor is < 8)
         ga, gb = (cv2.cvtColor(x, cv2.COLOR_BGR2GRAY).astype(int) for x in (a, b))
         return int(np.count_nonzero(np.abs(ga - gb) > 12))

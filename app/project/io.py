@@ -70,6 +70,10 @@ def to_dict(project: Project) -> dict:
         },
         "landmark_edits": {str(t): _points_to_json(p) for t, p in project.landmark_edits.items()},
         "forehead_edits": {str(t): _points_to_json(p) for t, p in project.forehead_edits.items()},
+        "keyframes": [
+            {"mode": m, "param": k, "keys": [[t, v, r] for t, (v, r) in sorted(keyed.items())]}
+            for (m, k), keyed in project.keyframes.items()
+        ],
     }
 
 
@@ -142,6 +146,13 @@ def apply(project: Project, data: dict) -> None:
         if mode in params:
             params[mode].update(values)
     project.mode_params = params
+    try:
+        project.keyframes = {
+            (str(e["mode"]), str(e["param"])): {int(t): (float(v), str(r)) for t, v, r in e["keys"]}
+            for e in data.get("keyframes", [])
+        }
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ProjectFileError(f"the project's keyframes are malformed: {exc}") from exc
     project.mode = data["mode"]
     project.alpha = float(data.get("alpha", 0.8))
     project.beta = float(data.get("beta", 1.0))
@@ -154,4 +165,5 @@ def apply(project: Project, data: dict) -> None:
     project.mode_changed.emit(project.mode)
     project.params_changed.emit()
     project.range_changed.emit()
+    project.keyframes_changed.emit()
     project.set_frame(int(data.get("current_frame", 0)))

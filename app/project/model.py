@@ -95,6 +95,8 @@ class Project(QObject):
         self.forehead_edits: dict[int, np.ndarray] = {}
         # Per-frame forehead points propagated by the engine (T, 7, 2), NaN where unknown.
         self.forehead = np.full((n, N_FOREHEAD, 2), np.nan)
+        # Keyframed mode parameters: (mode, param) -> {frame: (value, ramp)}.
+        self.keyframes: dict[tuple[str, str], dict[int, tuple[float, str]]] = {}
 
     def set_clip(self, info: ClipInfo) -> None:
         """Adopt a newly opened clip; all landmarks and edits are cleared."""
@@ -207,6 +209,42 @@ class Project(QObject):
         if changed:
             self.dirty = True
             self.params_changed.emit()
+
+    # ---- keyframes (tssw.keyframes) -----------------------------------------------------
+    keyframes_changed = Signal()
+
+    def keys(self, mode: str, param: str) -> list[tuple[int, float, str]]:
+        """Sorted ``(frame, value, ramp)`` keys of ``mode``'s ``param`` (empty: not keyed)."""
+        keyed = self.keyframes.get((mode, param), {})
+        return [(t, v, r) for t, (v, r) in sorted(keyed.items())]
+
+    def set_keyframe(self, mode: str, param: str, t: int, value: float,
+                     ramp: str = "linear") -> None:  # fmt: skip
+        """Add (or change) the key of ``mode``'s ``param`` at frame ``t``."""
+        from tssw.keyframes import RAMPS, edit_weight
+
+        if ramp not in RAMPS:
+            raise ValueError(f"ramp must be one of {', '.join(RAMPS)}")
+        keyed = dict(self.keyframes.get((mode, param), {}))
+        keyed[int(t)] = (float(value), ramp)
+        edit_weight(mode, param, [(k, v, r) for k, (v, r) in keyed.items()], 1)  # validates
+        self.keyframes[(mode, param)] = keyed
+        self._keys_changed()
+
+    def remove_keyframe(self, mode: str, param: str, t: int) -> bool:
+        keyed = self.keyframes.get((mode, param), {})
+        if int(t) not in keyed:
+            return False
+        del keyed[int(t)]
+        if not keyed:
+            del self.keyframes[(mode, param)]
+        self._keys_changed()
+        return True
+
+    def _keys_changed(self) -> None:
+        self.dirty = True
+        self.keyframes_changed.emit()
+        self.params_changed.emit()
 
     # ---- marks -------------------------------------------------------------------------
     def no_face_frames(self) -> np.ndarray:

@@ -1,4 +1,5 @@
-"""The timeline: thumbnails, playhead, in/out range and marks; click or drag to scrub.
+"""The timeline: thumbnails, playhead, in/out range, marks and keyframes (diamonds); click or
+drag to scrub.
 
 Under the thumbnails, the cache bar (as in Resolve) shows the frames the render cache holds
 edited for the current parameters: playback shows those edited at the clip's rate.
@@ -10,8 +11,8 @@ The widget paints from the project model and a dict of thumbnails; it holds no f
 from __future__ import annotations
 
 import numpy as np
-from PySide6.QtCore import QRectF, QSize, Qt
-from PySide6.QtGui import QColor, QImage, QPainter, QPen, QPixmap
+from PySide6.QtCore import QPointF, QRectF, QSize, Qt
+from PySide6.QtGui import QColor, QImage, QPainter, QPen, QPixmap, QPolygonF
 from PySide6.QtWidgets import QSizePolicy, QWidget
 
 from app.project.model import Project
@@ -27,6 +28,7 @@ MARK_H = 10
 RULER_H = 14
 CACHE_H = 3
 CACHE_COLOUR = QColor("#42a5f5")
+KEY_COLOUR = QColor("#ffd54f")
 
 
 class Timeline(QWidget):
@@ -48,6 +50,8 @@ class Timeline(QWidget):
             project.landmarks_changed,
             project.edits_changed,
             project.range_changed,
+            project.keyframes_changed,
+            project.mode_changed,
         ):
             sig.connect(self.update)
 
@@ -149,10 +153,25 @@ class Timeline(QWidget):
             row = list(MARK_COLOURS).index(name)
             for t in frames:
                 painter.drawRect(QRectF(self._x(t) - cell / 2, y_marks + row * 2, cell, 2.5))
+        self._paint_keys(painter)
         # Playhead.
         x = self._x(p.current_frame)
         painter.setPen(QPen(QColor("#ffffff"), 2))
         painter.drawLine(int(x), 0, int(x), self.height())
+
+    def key_frames(self) -> list[int]:
+        """Frames with a key of the current mode's parameters (drawn as diamonds)."""
+        p = self.project
+        return sorted({t for (m, _), keyed in p.keyframes.items() if m == p.mode for t in keyed})
+
+    def _paint_keys(self, painter: QPainter) -> None:
+        painter.setPen(QPen(QColor("#212121"), 1))
+        painter.setBrush(KEY_COLOUR)
+        y = RULER_H + THUMB_H / 2
+        for t in self.key_frames():
+            x = self._x(t)
+            painter.drawPolygon(QPolygonF([QPointF(x, y - 6), QPointF(x + 6, y),
+                                           QPointF(x, y + 6), QPointF(x - 6, y)]))  # fmt: skip
 
     def _paint_ruler(self, painter: QPainter, w: int, n: int) -> None:
         painter.setPen(QColor("#9e9e9e"))

@@ -123,9 +123,23 @@ class PreviewSpec:
     version: int = 0
     warmup: int = WARMUP
     compare_mba: bool = False
+    # Keyframed parameters of the mode: ((param, ((frame, value, ramp), ...)), ...); the
+    # keyed parameter's entry in ``mode_params`` is then its farthest key's value.
+    keyframes: tuple = ()
 
     def mode_key(self) -> tuple:
-        return (self.mode, self.mode_params, self.version)
+        return (self.mode, self.mode_params, self.version, self.keyframes)
+
+    def edit_weight(self, n: int) -> np.ndarray | None:
+        """(n,) per-frame edit weight of the keyframes (None when nothing is keyed)."""
+        if not self.keyframes:
+            return None
+        from tssw.keyframes import edit_weight
+
+        w = np.ones(n)
+        for param, keys in self.keyframes:
+            w *= edit_weight(self.mode, param, keys, n)
+        return w
 
     def warp_key(self) -> tuple:
         return self.mode_key() + (self.alpha, self.beta, self.method)
@@ -231,6 +245,8 @@ class PreviewComputer:
         """
         Q = clip.control_points(t)
         P = mode.targets(t, Q)
+        if clip.weight is not None and clip.weight[t] < 1.0:
+            P = Q + clip.weight[t] * (P - Q)  # a keyframed parameter, as the export does
         rows = warp_rows(len(P))
         warps = getattr(mode, "warps", True)
         if not final:
@@ -350,6 +366,7 @@ def spec_clip(spec: PreviewSpec, size: tuple[int, int], fps) -> Clip:
         forehead=clip_forehead(spec.points, spec.forehead_anchors),
         size=size,
         fps=float(fps),
+        weight=spec.edit_weight(len(spec.points)),
     )
 
 

@@ -49,6 +49,7 @@ def _child(job: dict, messages, cancel) -> None:
             frame_range=job["frame_range"], progress=progress, cancel=cancel,
             crf=job["crf"], output_size=job["output_size"],
             overwrite=True,  # the editor asked before replacing
+            edit_weight=spec.edit_weight(info.frame_count),  # keyframed parameters
         )  # fmt: skip
         messages.put(("done", stats))
     except Cancelled as exc:

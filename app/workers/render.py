@@ -26,7 +26,7 @@ def spec_fingerprint(spec: PreviewSpec) -> str:
     the version do not count: an undo back to cached parameters hits)."""
     return fingerprint(
         spec.mode, spec.mode_params, spec.alpha, spec.beta, spec.method, spec.points,
-        spec.forehead_anchors,
+        spec.forehead_anchors, spec.keyframes,
     )  # fmt: skip
 
 
@@ -43,11 +43,12 @@ class ExportRenderer:
 
     def __init__(self, spec: PreviewSpec, info, confidence: np.ndarray,
                  corrected: np.ndarray) -> None:  # fmt: skip
-        from tssw.pipeline import FrameRenderer, prepare_clip
+        from tssw.pipeline import FrameRenderer, prepare_clip, weighted_clip
 
         seq = spec_sequence(info, spec, confidence, corrected)
         self.mode = make_mode(spec.mode, dict(spec.mode_params))
         clip, _ = prepare_clip(seq, (info.height, info.width), float(info.fps), spec.method)
+        clip = weighted_clip(clip, spec.edit_weight(info.frame_count))  # keyframes
         self.mode.prepare(clip)
         self.renderer = FrameRenderer(clip, self.mode, spec.method, spec.alpha, spec.beta)
         self.reader, _ = open_clip(info.path)

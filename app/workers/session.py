@@ -361,15 +361,24 @@ class Session(QObject):
         p = self.project
         if p.info is None or not p.analysed.any():
             return None
-        params = tuple(sorted(p.mode_params[p.mode].items()))
+        values = dict(p.mode_params[p.mode])
+        keyframes = []
+        for (mode, param), _ in sorted(p.keyframes.items()):
+            if mode == p.mode:
+                from tssw.keyframes import keyed_mode_value
+
+                keys = tuple(p.keys(mode, param))
+                values[param] = keyed_mode_value(mode, param, keys)
+                keyframes.append((param, keys))
+        params, keyframes = tuple(sorted(values.items())), tuple(keyframes)
         key = (p.version, (p.mode, params, p.alpha, p.beta, p.method, self.warmup,
-                           self.compare_mba))  # fmt: skip
+                           self.compare_mba, keyframes))  # fmt: skip
         if self._spec_cache is not None and self._spec_cache[:2] == key:
             return self._spec_cache[2]
         points, forehead = snapshot_points(p)
         spec = PreviewSpec(
             p.mode, params, p.alpha, p.beta, p.method, points, forehead, p.version,
-            self.warmup, self.compare_mba,
+            self.warmup, self.compare_mba, keyframes,
         )  # fmt: skip
         self._spec_cache = (*key, spec)
         return spec
