@@ -262,7 +262,9 @@ def wait_for(worker: GeneratorWorker, timeout_ms: int = 5000) -> bool:
 
 def start_generator(func, *args, on_yield=None, on_error=None, on_done=None) -> GeneratorWorker:
     """Run generator function ``func(*args)`` on the thread pool with signal handlers."""
-    worker = thread_worker(func, start_thread=False)(*args)
+    # With a handler the error is the handler's to report; superqt would also re-raise it
+    # in the Qt event loop (a traceback, and a test failure) unless told not to.
+    worker = thread_worker(func, start_thread=False, ignore_errors=on_error is not None)(*args)
     if on_yield is not None:
         worker.yielded.connect(on_yield)
     if on_error is not None:
