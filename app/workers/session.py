@@ -21,6 +21,9 @@ from app.workers.render import RenderService
 from app.workers.retrack import Retracker
 from app.workers.threads import PreviewService, start_generator, wait_for
 
+#: Playhead moves closer together than this are a scrub: previews wait until it rests.
+SCRUB_GAP_S = 0.15
+
 
 class Session(QObject):
     """Signals
@@ -76,6 +79,9 @@ class Session(QObject):
         self.playing = False  # set by the window's playback: cached frames skip previews
         self.exporting = False  # rendering ahead waits while an export runs
         self._render_timer = QTimer(self, singleShot=True, interval=400)
+        self._last_move = (-1, 0.0)  # (frame, time) of the last playhead move
+        self._scrub_timer = QTimer(self, singleShot=True, interval=int(1e3 * SCRUB_GAP_S))
+        self._scrub_timer.timeout.connect(self._scrub_rested)
         self._render_timer.timeout.connect(self.start_render)
         self._open_serial = 0
         self._open_request: tuple = ("", False, None)
@@ -391,7 +397,27 @@ class Session(QObject):
         spec = self.spec() if p.analysed[t] else None
         if spec is not None and self.playing and self.render.frame(t) is not None:
             spec = None  # playing a rendered frame: only the original is needed
-        self.preview.request(FrameRequest(t, spec, time.perf_counter()))
+        now = time.perf_counter()
+        last_t, last = self._last_move
+        if t != last_t:
+            self._last_move = (t, now)
+            if spec is not None and not self.playing and now - last < SCRUB_GAP_S:
+                # A scrub or a held arrow key: frames only, so the cores go to showing
+                # them; the preview follows once the playhead rests (or shows cached).
+                self.preview.request(FrameRequest(t, None, now))
+                self._scrub_timer.start()
+                return
+        self._scrub_timer.stop()
+        self.preview.request(FrameRequest(t, spec, now))
+
+    def _scrub_rested(self) -> None:
+        p = self.project
+        if p.info is None:
+            return
+        t = p.current_frame
+        spec = self.spec() if p.analysed[t] else None
+        if spec is not None:
+            self.preview.request_preview(FrameRequest(t, spec, time.perf_counter()))
 
     def _on_params(self) -> None:
         if self.analysis_worker is None:

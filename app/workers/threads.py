@@ -217,6 +217,11 @@ class PreviewService(QObject):
         else:
             reader.close()
 
+    def request_preview(self, request) -> None:
+        """Compute the preview of ``request`` without fetching its frame again."""
+        if self._slots:
+            self._slots[1].put(request)
+
     def request(self, request) -> None:
         if self._slots:
             # Marked before either worker wakes, so the preview waits for this frame.
