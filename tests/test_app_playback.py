@@ -101,3 +101,37 @@ def test_uncached_playback_says_it_shows_unedited_frames(qtbot, window):  # noqa
     win.toggle_play()
     assert fraction < 1.0
     assert "render cache is still filling" in text
+
+
+def test_sound_starts_at_the_playhead_and_follows_the_loop(qtbot, window):  # noqa: F811
+    """The QtMultimedia player (forced on: CI has no audio output) is seeked to the in
+    point when playback wraps. Skipped where QtMultimedia's backend cannot load."""
+    import pytest
+
+    pytest.importorskip("PySide6.QtMultimedia")
+    from tests.app_fixtures import SAMPLE, drop_file, wait_open
+
+    win = window
+    drop_file(qtbot, win, SAMPLE)
+    wait_open(qtbot, win)
+    p, pb = win.project, win.playback
+    pb.audio.force = True
+    pb.audio.set_clip(p.info.path, p.info.has_audio)
+    assert pb.audio.available, pb.audio.reason
+    fps = float(p.info.fps)
+    p.set_in_point(25)
+    p.set_out_point(34)
+    p.set_frame(25)
+    starts = []
+    player = pb.audio.player
+    player.positionChanged.connect(lambda ms: starts.append(ms / 1000.0))
+    win.toggle_play()
+    qtbot.waitUntil(lambda: bool(starts), timeout=5_000)
+    assert abs(starts[0] - 25 / fps) < 0.1, starts[:3]
+    shown = []
+    win.session.frame_shown.connect(lambda t, *_: shown.append(t))
+    qtbot.waitUntil(lambda: 34 in shown and shown[-1] < 30, timeout=10_000)  # wrapped
+    win.toggle_play()
+    # after the wrap the sound was seeked back to the in point (not on to 35 / fps)
+    assert min(starts[len(starts) // 2 :]) < 30 / fps, starts
+    assert pb.audio.player.playbackState() != pb.audio.player.PlaybackState.PlayingState

@@ -54,17 +54,28 @@ class ClipAudio(QObject):
         self._output = QAudioOutput(self)
         self.player = QMediaPlayer(self)
         self.player.setAudioOutput(self._output)
+        # The source loads asynchronously; a seek before it is loaded is lost, so the
+        # wanted position is applied again once it is.
+        self._wanted: int | None = None
+        self.player.mediaStatusChanged.connect(self._loaded)
         self.player.setSource(QUrl.fromLocalFile(str(path)))
         self.reason = ""
 
+    def _loaded(self, status) -> None:
+        from PySide6.QtMultimedia import QMediaPlayer
+
+        if status == QMediaPlayer.MediaStatus.LoadedMedia and self._wanted is not None:
+            self.player.setPosition(self._wanted)
+
     def play_from(self, seconds: float) -> None:
         if self.player is not None:
-            self.player.setPosition(int(round(1000 * max(seconds, 0.0))))
+            self.seek(seconds)
             self.player.play()
 
     def seek(self, seconds: float) -> None:
         if self.player is not None:
-            self.player.setPosition(int(round(1000 * max(seconds, 0.0))))
+            self._wanted = int(round(1000 * max(seconds, 0.0)))
+            self.player.setPosition(self._wanted)
 
     def pause(self) -> None:
         if self.player is not None:
