@@ -59,23 +59,29 @@ def test_cached_range_plays_all_edited_at_the_clip_rate(qtbot, window, tmp_path)
             assert err.mean() <= floor.mean() + 0.5 and err.max() <= floor.max() + 1, t
 
     shown = []
-    win.session.frame_shown.connect(lambda t, o, e: shown.append((t, e is not None)))
+    win.session.frame_shown.connect(
+        lambda t, o, e: shown.append((t, e is not None, time.perf_counter()))
+    )
     win.toggle_play()
     assert win.playback.playing and win.session.playing
-    span = (B - A + 1) / float(p.info.fps)
+    fps = float(p.info.fps)
+    span = (B - A + 1) / fps
     t0 = time.perf_counter()
-    qtbot.waitUntil(lambda: time.perf_counter() - t0 > 1.5 * span, timeout=30_000)
-    fps = win.playback.achieved_fps
+    qtbot.waitUntil(lambda: time.perf_counter() - t0 > 1.6 * span, timeout=30_000)
+    achieved = win.playback.achieved_fps
     win.toggle_play()
-    frames = [t for t, _ in shown]
+    frames = [t for t, _, _ in shown]
     assert all(A <= t <= B for t in frames), "playback stays inside the loop"
-    wrap = frames.index(B) if B in frames else -1
-    assert wrap >= 0 and A in frames[wrap:], "the out point wraps to the in point"
-    assert all(edited for _, edited in shown), "every shown frame was edited"
+    steps = np.diff(frames)
+    assert (steps < 0).any(), "the out point wraps to the in point"
+    assert all(edited for _, edited, _ in shown), "every shown frame was edited"
     assert win.playback.edited_fraction == 1.0
-    # Real time on a loaded 2-core runner: frames are dropped, never late (the bench
-    # measures the rate itself); the clock decides which frame shows.
-    assert fps >= 0.5 * float(p.info.fps), f"{fps:.1f} fps of {float(p.info.fps)}"
+    # At the clip's rate: the clip time shown advances with the wall clock (a loaded
+    # runner drops frames, it never slows down); the display rate itself is the bench's.
+    advanced = np.mod(steps, B - A + 1).sum() / fps
+    elapsed = shown[-1][2] - shown[0][2]
+    assert 0.8 < advanced / elapsed < 1.2, (advanced, elapsed)
+    assert achieved >= 0.3 * fps, f"{achieved:.1f} fps of {fps}"
     assert "100% edited" in win.fps_label.text()
     # No audio output on CI/offscreen: the reason is known and playback went on without it.
     assert win.playback.audio.available or win.playback.audio.reason
