@@ -30,6 +30,7 @@ from app.views.timeline import Timeline
 from app.views.viewer import FrameViewer
 from app.window_files import IMAGE_EXT, VIDEO_EXT, FileActions
 from app.window_playback import PlaybackWiring
+from app.window_queue import QueueActions
 from app.workers.playback import Playback
 from app.workers.session import Session
 
@@ -51,7 +52,7 @@ def _collect_garbage_on_the_gui_thread() -> None:
         _GUI_THREAD_GC = GarbageCollector(interval=0.5)
 
 
-class MainWindow(FileActions, PlaybackWiring, QMainWindow):
+class MainWindow(FileActions, QueueActions, PlaybackWiring, QMainWindow):
     """TSSW Studio's window. ``quiet=True`` collects messages in ``self.messages`` instead
     of showing modal boxes (for tests and scripted runs)."""
 
@@ -77,6 +78,7 @@ class MainWindow(FileActions, PlaybackWiring, QMainWindow):
         self.timeline = Timeline(p)
         self.curves = ClipCurves(p)
         self._docks()
+        self._queue_dock()
         self.actions = actions.install(self)
         self._status_bar()
         self._wire()
@@ -405,6 +407,7 @@ class MainWindow(FileActions, PlaybackWiring, QMainWindow):
         s.setValue("geometry", self.saveGeometry())
         s.setValue("window_state", self.saveState())
         self.session.close()
+        self.render_queue.shutdown()
         if not self.quiet:
             files.clear_autosave()
         super().closeEvent(event)
