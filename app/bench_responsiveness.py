@@ -222,6 +222,8 @@ def main(argv=None) -> int:
     parser.add_argument("--quick", action="store_true", help="fewer repetitions")
     parser.add_argument("--no-long-gop", action="store_true",
                         help="skip the long-GOP clip (scrub, playback, export)")  # fmt: skip
+    parser.add_argument("--only-long-gop", action="store_true",
+                        help="only the long-GOP clip's figures")  # fmt: skip
     args = parser.parse_args(argv)
     os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
     from PySide6.QtWidgets import QApplication
@@ -232,6 +234,12 @@ def main(argv=None) -> int:
     folder = tempfile.mkdtemp(prefix="tssw-bench-")
     clip = os.path.join(folder, "sample_720p.mp4")
     make_720p(clip, 30 if args.quick else 75)
+    if args.only_long_gop:
+        from app.workers.detector import preload
+
+        preload()
+        _print_long_gop(long_gop_figures(app, folder, clip, args.quick))
+        return 0
     from app.workers.detector import preload
 
     t_load = time.perf_counter()
@@ -324,6 +332,11 @@ def main(argv=None) -> int:
         return 0
     g = long_gop_figures(app, folder, clip, args.quick)
     figures.update(g)
+    _print_long_gop(g)
+    return 0
+
+
+def _print_long_gop(g: dict) -> None:
     print(f"Long-GOP 720p clip: {g['long_gop_clip']}")
     print(f"  scrub -> frame shown     {g['long_gop_scrub_ms_median']:7.1f} ms "
           f"(max {g['long_gop_scrub_ms_max']:.1f}; targets 50 / 150; all-intra proxy "
@@ -340,7 +353,6 @@ def main(argv=None) -> int:
           f"the editor's own threads busy; {g['export_s']:.1f} s, "
           f"{'ok' if g['export_ok'] else 'FAILED'}; target < 100)")  # fmt: skip
     print(f"  (machine load average {g['load_average']:.1f} on {os.cpu_count()} cores)")
-    return 0
 
 
 if __name__ == "__main__":

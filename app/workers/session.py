@@ -22,7 +22,7 @@ from app.workers.retrack import Retracker
 from app.workers.threads import PreviewService, start_generator, wait_for
 
 #: Playhead moves closer together than this are a scrub: previews wait until it rests.
-SCRUB_GAP_S = 0.15
+SCRUB_GAP_S = 0.25
 
 
 class Session(QObject):
