@@ -64,6 +64,22 @@ def test_keyed_c_fades_the_edit_in(qtbot, window, tmp_path):  # noqa: F811
     assert data["keyframes"] == [
         {"mode": "expression", "param": "c", "keys": [[20, 1.0, "ease"], [40, 2.2, "linear"]]}
     ]
+    path = tmp_path / "keys.tssw.json"
+    io.save(p, str(path))
+    back = io.read(str(path))
+    assert [list(k) for k in back["keyframes"][0]["keys"]] == [
+        [20, 1.0, "ease"],
+        [40, 2.2, "linear"],
+    ]
+    import json
+
+    import pytest
+
+    bad = json.loads(path.read_text())
+    bad["keyframes"][0]["keys"].append([10_000, 1.5, "linear"])
+    path.write_text(json.dumps(bad))
+    with pytest.raises(io.ProjectFileError, match="keyframes have frame 10000"):
+        io.read(str(path))
     panel.remove_key.click()
     assert p.keys("expression", "c") == [(20, 1.0, "ease")]
     assert win.timeline.key_frames() == [20]

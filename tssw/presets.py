@@ -45,6 +45,8 @@ def _params_class(mode: str):
         from tssw.modes.expression import ExpressionParams as cls
     elif mode == "beauty":
         from tssw.modes.beauty import BeautyParams as cls
+    elif mode == "shape":
+        from tssw.modes.shape import ShapeParams as cls
     elif mode == "makeup":
         from tssw.modes.makeup import MakeupParams as cls
     else:

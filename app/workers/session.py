@@ -16,7 +16,7 @@ from PySide6.QtGui import QUndoStack
 
 from app.project.model import Project
 from app.workers import analysis, detector
-from app.workers.engine import FrameRequest, PreviewSpec, snapshot_points
+from app.workers.engine import FrameRequest, PreviewSpec, mode_kwargs, snapshot_points
 from app.workers.render import RenderService
 from app.workers.retrack import Retracker
 from app.workers.threads import PreviewService, start_generator, wait_for
@@ -91,6 +91,7 @@ class Session(QObject):
         self._spec_cache: tuple[int, tuple, PreviewSpec] | None = None
         self.last_latency_ms = {"frame": np.nan, "preview": np.nan, "preview_full": np.nan}
         self._last_answered = None
+        self._missing = ""
         p = self.project
         p.frame_changed.connect(lambda _: self.request())
         p.frame_changed.connect(self._render_follows)
@@ -317,14 +318,9 @@ class Session(QObject):
         if self.exporting:
             self.render.retarget(spec)
             return
-        if p.mode == "makeup" or p.mode == "replacement":
-            try:
-                from app.workers.engine import mode_kwargs
-
-                mode_kwargs(spec.mode, dict(spec.mode_params))
-            except ValueError:
-                self.render.retarget(spec)  # nothing to render until the input is given
-                return
+        if self.missing_input():
+            self.render.retarget(spec)  # nothing to render until the input is given
+            return
         corrected = np.zeros(p.frame_count, bool)
         corrected[p.corrected_frames()] = True
         self.render.start(spec, p.info, p.confidence, corrected, p.in_point, p.out_point + 1,
@@ -343,6 +339,8 @@ class Session(QObject):
         info = self.project.info
         if spec is None or info is None or self.analysis_worker is not None:
             return
+        if self.missing_input():
+            return  # the mode cannot edit anything yet: no curves to compute
         self.warp_started.emit()
         self.warp_worker = start_generator(
             analysis.warp_analysis,
@@ -389,12 +387,31 @@ class Session(QObject):
         self._spec_cache = (*key, spec)
         return spec
 
+    def missing_input(self) -> str:
+        """What the current mode lacks to edit anything ("" when nothing): makeup without a
+        template photo, replacement without a source clip."""
+        p = self.project
+        try:
+            mode_kwargs(p.mode, p.mode_params[p.mode])
+        except ValueError as exc:
+            return str(exc)
+        return ""
+
     def request(self) -> None:
         p = self.project
         if p.info is None:
             return
         t = p.current_frame
-        spec = self.spec() if p.analysed[t] else None
+        missing = self.missing_input()
+        if missing:
+            # Nothing to preview: show the unedited frame, never the last mode's edit.
+            self.result = None
+            spec = None
+        else:
+            spec = self.spec() if p.analysed[t] else None
+        if missing != self._missing:
+            self._missing = missing
+            self.input_missing.emit(missing)
         if spec is not None and self.playing and self.render.frame(t) is not None:
             spec = None  # playing a rendered frame: only the original is needed
         now = time.perf_counter()
@@ -418,6 +435,8 @@ class Session(QObject):
         spec = self.spec() if p.analysed[t] else None
         if spec is not None:
             self.preview.request_preview(FrameRequest(t, spec, time.perf_counter()))
+
+    input_missing = Signal(str)
 
     def _on_params(self) -> None:
         if self.analysis_worker is None:
@@ -453,7 +472,7 @@ class Session(QObject):
         self.frame_shown.emit(request.t, frame, edited)
 
     def _on_preview(self, request: FrameRequest, result) -> None:
-        if request.t != self.project.current_frame:
+        if request.t != self.project.current_frame or self._missing:
             return
         current = self.spec()
         if current is not None and request.preview is not None and request.preview != current:

@@ -51,7 +51,11 @@ def face_mask(shape_hw, points68, forehead=None, shrink: float = 0.0) -> np.ndar
     if shrink > 0:
         width = np.ptp(np.asarray(points68)[pose.JAW, 0])
         r = max(int(round(shrink * width)), 1)
-        mask = cv2.erode(mask, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1,) * 2))
+        box = box_of(mask, pad=r + 1)
+        if box is not None:  # erode only the face's box (a full 720p frame cost 7 ms)
+            x0, y0, x1, y1 = box
+            k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1,) * 2)
+            mask[y0:y1, x0:x1] = cv2.erode(mask[y0:y1, x0:x1], k)
     return mask
 
 
@@ -67,7 +71,9 @@ def feature_mask(shape_hw, points68, grow: float = 0.08) -> np.ndarray:
     for part in (pose.RIGHT_EYE, pose.LEFT_EYE, pose.INNER_LIPS):
         mask |= _hull_mask(shape_hw, p[part])
     r = max(int(round(grow * width)), 1)
-    return cv2.dilate(mask, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1,) * 2))
+    # A square kernel: OpenCV dilates with it in time independent of its size (an ellipse
+    # of this radius cost 4 ms a frame at 720p); the masks are feathered afterwards.
+    return cv2.dilate(mask, cv2.getStructuringElement(cv2.MORPH_RECT, (2 * r + 1,) * 2))
 
 
 def lips_mask(shape_hw, points68) -> np.ndarray:
@@ -101,31 +107,72 @@ def from_lab(lab: np.ndarray) -> np.ndarray:
     return np.clip(bgr * 255.0 + 0.5, 0, 255).astype(np.uint8)
 
 
-def decompose(lab: np.ndarray, radius: int, eps: float = 100.0):
+def decompose(lab: np.ndarray, radius: int, eps: float = 100.0, fast: bool = False):
     """Split float Lab (H, W, 3) into (structure L, detail L, colour ab (H, W, 2)).
 
     ``radius`` of the guided filter is in pixels (scale it with the face); ``eps`` is in
     L units squared: edges with a contrast well above sqrt(eps) stay in the structure.
+    ``fast``: the fast guided filter (He and Sun 2015): the filter's linear coefficients
+    are computed at half size and upsampled, then applied to the full-size L (the
+    structure keeps full-size edges; 3-4x cheaper for face-sized radii).
     """
     L = np.ascontiguousarray(lab[..., 0])
-    structure = cv2.ximgproc.guidedFilter(L, L, int(max(radius, 1)), float(eps))
+    r = int(max(radius, 1))
+    if not fast or r < 4:
+        structure = cv2.ximgproc.guidedFilter(L, L, r, float(eps))
+        return structure, L - structure, lab[..., 1:]
+    h, w = L.shape
+    small = cv2.resize(L, (max(w // 2, 1), max(h // 2, 1)), interpolation=cv2.INTER_AREA)
+    k = (r // 2) * 2 + 1
+    mean = cv2.blur(small, (k, k))
+    var = cv2.blur(small * small, (k, k)) - mean * mean
+    a = var / (var + eps)
+    b = mean - a * mean
+    a = cv2.resize(cv2.blur(a, (k, k)), (w, h), interpolation=cv2.INTER_LINEAR)
+    b = cv2.resize(cv2.blur(b, (k, k)), (w, h), interpolation=cv2.INTER_LINEAR)
+    structure = a * L + b
     return structure, L - structure, lab[..., 1:]
 
 
-def poisson_blend(src: np.ndarray, dst: np.ndarray, mask: np.ndarray, work_size=160):
+def lab_membrane(src_lab: np.ndarray, dst_lab: np.ndarray, mask: np.ndarray, work_size=96):
+    """Poisson membrane of float Lab images (H, W, 3) over ``mask`` (uint8), full size.
+
+    ``src_lab + membrane`` is the Poisson blend of ``src`` into ``dst`` inside the mask (its
+    boundary values from ``dst``, its gradients from ``src``). The membrane is harmonic and
+    smooth, so it is solved (``cv2.seamlessClone``) at about ``work_size`` pixels and
+    upsampled: no full-size colour conversion is needed, which is what makes makeup's colour
+    layer cheap at 720p. Zero outside the mask's box.
+    """
+    h, w = mask.shape
+    f = min(1.0, work_size / max(h, w))
+    size = (max(int(w * f), 8), max(int(h * f), 8))
+    s_s = cv2.resize(src_lab, size, interpolation=cv2.INTER_AREA)
+    d_s = cv2.resize(dst_lab, size, interpolation=cv2.INTER_AREA)
+    m_s = cv2.resize(mask, size, interpolation=cv2.INTER_NEAREST)
+    m_s[[0, -1], :] = 0
+    m_s[:, [0, -1]] = 0
+    if not m_s.any():
+        return np.zeros_like(src_lab)
+    s8, d8 = from_lab(s_s), from_lab(d_s)
+    bx, by, bw, bh = cv2.boundingRect(m_s)
+    cloned = cv2.seamlessClone(s8, d8, m_s, (bx + bw // 2, by + bh // 2), cv2.NORMAL_CLONE)
+    membrane = to_lab(cloned) - to_lab(s8)
+    return cv2.resize(membrane, (w, h), interpolation=cv2.INTER_LINEAR)
+
+
+def poisson_blend(src: np.ndarray, dst: np.ndarray, mask: np.ndarray, work_size=160,
+                  feather_px: float = 1.5):  # fmt: skip
     """Poisson-blend ``src`` into ``dst`` (same size uint8 BGR) inside ``mask`` (uint8).
 
     The membrane (boundary mismatch interpolated harmonically) is solved by
     ``cv2.seamlessClone`` at about ``work_size`` pixels across the mask's box and
-    upsampled; outside the mask the result is ``dst``.
+    upsampled; the blended face is laid over ``dst`` with an edge feathered inwards over
+    ``feather_px`` pixels; outside the mask the result is ``dst``.
     """
-    ys, xs = np.nonzero(mask)
-    if len(xs) == 0:
+    box = box_of(mask, pad=4)
+    if box is None:
         return dst.copy()
-    H, W = mask.shape
-    pad = 4
-    x0, y0 = max(xs.min() - pad, 0), max(ys.min() - pad, 0)
-    x1, y1 = min(xs.max() + pad + 1, W), min(ys.max() + pad + 1, H)
+    x0, y0, x1, y1 = box
     s, d, m = src[y0:y1, x0:x1], dst[y0:y1, x0:x1], mask[y0:y1, x0:x1]
     h, w = m.shape
     f = min(1.0, work_size / max(h, w))
@@ -144,7 +191,10 @@ def poisson_blend(src: np.ndarray, dst: np.ndarray, mask: np.ndarray, work_size=
     cloned = cv2.seamlessClone(s_s, d_s, m_s, centre, cv2.NORMAL_CLONE)
     membrane = cloned.astype(np.float32) - s_s.astype(np.float32)
     membrane = cv2.resize(membrane, (w, h), interpolation=cv2.INTER_LINEAR)
-    alpha = feather(cv2.erode(m, np.ones((3, 3), np.uint8)), 1.5)[..., None]
+    # The soft edge lies inside the mask (eroded by its width), so nothing from outside it.
+    r = max(int(round(feather_px)), 1)
+    inner = cv2.erode(m, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1,) * 2))
+    alpha = feather(inner, feather_px)[..., None]
     blended = s.astype(np.float32) + membrane
     out = dst.copy()
     region = alpha * blended + (1 - alpha) * d.astype(np.float32)
@@ -154,9 +204,8 @@ def poisson_blend(src: np.ndarray, dst: np.ndarray, mask: np.ndarray, work_size=
 
 def box_of(mask: np.ndarray, pad: int = 0):
     """(x0, y0, x1, y1) bounding box of a mask's non-zero pixels grown by ``pad``, or None."""
-    ys, xs = np.nonzero(mask)
-    if len(xs) == 0:
+    x, y, w, h = cv2.boundingRect(mask)
+    if w == 0 or h == 0:
         return None
     H, W = mask.shape
-    return (max(xs.min() - pad, 0), max(ys.min() - pad, 0),
-            min(xs.max() + pad + 1, W), min(ys.max() + pad + 1, H))  # fmt: skip
+    return (max(x - pad, 0), max(y - pad, 0), min(x + w + pad, W), min(y + h + pad, H))
