@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
-from PySide6.QtWidgets import QFileDialog, QMessageBox
+from PySide6.QtWidgets import QDialogButtonBox, QMessageBox
 
 from tests.app_fixtures import as_user, no_dangling_threads  # noqa: F401
 
 
-def test_export_during_analysis_waits_for_it(qtbot, tmp_path, as_user, monkeypatch):  # noqa: F811
+def test_export_during_analysis_waits_for_it(qtbot, tmp_path, as_user):  # noqa: F811
     start, answers = as_user
     out = tmp_path / "edited.mp4"
-    monkeypatch.setattr(QFileDialog, "getSaveFileName", lambda *a, **k: (str(out), ""))
     win = start([])
     p = win.project
     qtbot.waitUntil(lambda: p.info is not None and win.session.analysis_worker is not None,
@@ -21,10 +20,16 @@ def test_export_during_analysis_waits_for_it(qtbot, tmp_path, as_user, monkeypat
     (asked,) = [a for a in answers.asked if "analysis not finished" in a[1]]
     assert "exported unedited" in asked[2] and f"of {p.frame_count} frames" in asked[2]
     assert getattr(win, "export_job", None) is None, "nothing exported before the analysis"
+    assert getattr(win, "export_settings_dialog", None) is None
     assert win.export_wait.isVisible()
-    qtbot.waitUntil(lambda: getattr(win, "export_job", None) is not None, timeout=120_000)
+    # The export's settings are asked once the analysis is done.
+    qtbot.waitUntil(lambda: getattr(win, "export_settings_dialog", None) is not None,
+                    timeout=120_000)  # fmt: skip
     assert p.analysed.all(), "the export started before every frame had landmarks"
     assert not win.export_wait.isVisible()
+    dialog = win.export_settings_dialog
+    dialog.path.setText(str(out))
+    dialog.findChild(QDialogButtonBox).button(QDialogButtonBox.StandardButton.Ok).click()
     job = win.export_job
     qtbot.waitUntil(lambda: job.result is not None, timeout=180_000)
     assert job.result["frames"] == p.frame_count and out.exists()

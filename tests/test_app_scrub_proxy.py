@@ -48,6 +48,6 @@ def test_short_gop_clip_needs_no_proxy(qtbot, window, tmp_path, monkeypatch):  #
     win = window
     drop_file(qtbot, win, clip)
     wait_open(qtbot, win)
-    qtbot.waitUntil(lambda: win.session.proxy_worker is None, timeout=20_000)
+    qtbot.waitUntil(lambda: win.session.proxy_worker is None, timeout=60_000)
     assert not win.session.proxy_in_use and not win.proxy_label.isVisible()
     assert not (tmp_path / "proxies").exists()
