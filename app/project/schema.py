@@ -36,6 +36,8 @@ from pydantic import (
 from tssw.errors import TsswError
 from tssw.modes import MODE_NAMES
 from tssw.modes.expression import C_MAX, C_MIN
+from tssw.modes.shape import CONTROL_NAMES as SHAPE_CONTROLS
+from tssw.modes.shape import RANGE as SHAPE_RANGE
 from tssw.warp import METHODS
 
 FORMAT = "tssw-studio-project"
@@ -107,11 +109,15 @@ class Replacement(_Strict):
     auto_offset: bool = True
 
 
+ShapeControl = Literal[SHAPE_CONTROLS]  # type: ignore[valid-type]
+
+
 class ModeParams(_Strict):
     expression: Expression = Expression()
     beauty: Beauty = Beauty()
     makeup: Makeup = Makeup()
     replacement: Replacement = Replacement()
+    shape: dict[ShapeControl, Annotated[float, Field(ge=SHAPE_RANGE[0], le=SHAPE_RANGE[1])]] = {}
 
 
 Ramp = Literal["linear", "ease"]
