@@ -41,6 +41,9 @@ def test_window_sweep_and_default_size_stay_quiet(qapp, as_user):  # noqa: F811
         if viewer._size != (0, 0):
             break
     assert viewer._size == (288, 360), answers.asked
+    assert win.frame_label.text().startswith("00:00:00:00  ·  frame 1 of 75")
+    win.project.set_frame(37)
+    assert win.frame_label.text().startswith("00:00:01:12  ·  frame 38 of 75")
     counter = ResizeCounter(viewer.viewport())
     settle(qapp, 0.5)  # at the default size: the viewer must not keep resizing itself
     assert counter.count <= MAX_RESIZES, f"{counter.count} resizes in 0.5 s at the default size"
@@ -48,3 +51,27 @@ def test_window_sweep_and_default_size_stay_quiet(qapp, as_user):  # noqa: F811
     counts = sweep(qapp, win, viewer.viewport(), sizes, settle_s=0.01)
     worst = max(counts, key=lambda c: c[2])
     assert worst[2] <= MAX_RESIZES, f"{worst[2]} viewer resizes at window size {worst[:2]}"
+
+
+def test_expected_errors_are_one_line_and_bugs_keep_their_trace():
+    """An expected error reaching the event loop is one log line (``--debug``: the trace)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; import app.main as m; m.install_error_hook({debug});"
+        "from tssw.errors import TsswError\n"
+        "try:\n raise TsswError('clip.mp4: cannot decode frame 12')\n"
+        "except TsswError: sys.excepthook(*sys.exc_info())\n"
+        "try:\n raise KeyError('bug')\n"
+        "except KeyError: sys.excepthook(*sys.exc_info())\n"
+    )
+    plain = subprocess.run([sys.executable, "-c", code.format(debug=False)],
+                           capture_output=True, text=True, check=True)  # fmt: skip
+    lines = plain.stderr.splitlines()
+    assert lines[0] == "tssw-studio: ERROR: clip.mp4: cannot decode frame 12"
+    assert "Traceback" in lines[1] and "KeyError: 'bug'" in plain.stderr
+    assert plain.stderr.count("Traceback") == 1
+    debug = subprocess.run([sys.executable, "-c", code.format(debug=True)],
+                           capture_output=True, text=True, check=True)  # fmt: skip
+    assert debug.stderr.count("Traceback") == 2
