@@ -40,6 +40,7 @@ TIPS = {
     "beauty": "Move the face shape towards attractive faces of the training set.",
     "makeup": "Transfer skin and makeup from a face photo (the template).",
     "replacement": "Replace the face by the one of another clip (the source).",
+    "shape": "Reshape the face with named controls (eye size, nose width, lip thickness...).",
 }
 
 
