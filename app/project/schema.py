@@ -182,6 +182,8 @@ class Document(_Strict):
 def _first_error(exc: ValidationError) -> str:
     err = exc.errors(include_url=False)[0]
     where = ".".join(str(p) for p in err.get("loc", ()))
+    # a key from the file may hold control characters: the message stays one line
+    where = "".join(c if c.isprintable() else repr(c)[1:-1] for c in where)
     msg = str(err.get("msg", "invalid")).replace("\n", " ").removeprefix("Value error, ")
     if err.get("type") == "json_invalid":
         return f"not valid JSON ({msg.removeprefix('Invalid JSON: ')})"
