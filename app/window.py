@@ -21,6 +21,7 @@ from PySide6.QtWidgets import (
 
 from app import actions
 from app.panels.editing import EditingPanel
+from app.panels.keyframes import KeyframePanel
 from app.panels.modes import ModePanel
 from app.panels.solver import SolverPanel, ViewPanel
 from app.project import files, undo
@@ -29,6 +30,7 @@ from app.views.surfaces import SurfacePlots
 from app.views.timeline import Timeline
 from app.views.viewer import FrameViewer
 from app.window_files import IMAGE_EXT, VIDEO_EXT, FileActions
+from app.window_playback import PlaybackWiring
 from app.window_queue import QueueActions
 from app.workers.playback import Playback
 from app.workers.session import Session
@@ -77,7 +79,7 @@ def _chosen_track(faces: dict, points: np.ndarray) -> int | None:
     return best
 
 
-class MainWindow(FileActions, QueueActions, QMainWindow):
+class MainWindow(FileActions, QueueActions, PlaybackWiring, QMainWindow):
     """TSSW Studio's window. ``quiet=True`` collects messages in ``self.messages`` instead
     of showing modal boxes (for tests and scripted runs)."""
 
@@ -95,6 +97,7 @@ class MainWindow(FileActions, QueueActions, QMainWindow):
         self.viewer = FrameViewer()
         self.setCentralWidget(self.viewer)
         self.mode_panel = ModePanel(p)
+        self.keyframe_panel = KeyframePanel(p)
         self.solver_panel = SolverPanel(p)
         self.view_panel = ViewPanel()
         self.edit_panel = EditingPanel(p)
@@ -107,6 +110,7 @@ class MainWindow(FileActions, QueueActions, QMainWindow):
         self._status_bar()
         self._wire()
         self._wire_files()
+        self._wire_playback()
         # Each window autosaves to its own locked file, AUTOSAVE_DELAY_MS after the last
         # change (debounced: a slider drag writes once, when the user lets go).
         self.autosaver = files.Autosave()
@@ -135,7 +139,8 @@ class MainWindow(FileActions, QueueActions, QMainWindow):
         right = Qt.DockWidgetArea.RightDockWidgetArea
         controls = QWidget()
         box = QVBoxLayout(controls)
-        for w in (self.mode_panel, self.solver_panel, self.view_panel, self.edit_panel):
+        for w in (self.mode_panel, self.keyframe_panel, self.solver_panel, self.view_panel,
+                  self.edit_panel):  # fmt: skip
             box.addWidget(w)
         box.addStretch(1)
         controls_dock = self._dock("Controls", controls, right, scroll=True)
@@ -203,10 +208,6 @@ class MainWindow(FileActions, QueueActions, QMainWindow):
         v.landmark_dragged.connect(self._landmark_dragged)
         v.forehead_dragged.connect(self._forehead_dragged)
         v.forehead_clicked.connect(self._forehead_clicked)
-        self.playback.fps_changed.connect(
-            lambda got, want: self.fps_label.setText(f"playing {got:.1f} / {want:.1f} fps")
-        )
-        self.playback.state_changed.connect(lambda on: on or self.fps_label.setText("paused"))
 
     # ---- messages ----------------------------------------------------------------------
     def notify(self, title: str, text: str) -> None:
@@ -249,7 +250,7 @@ class MainWindow(FileActions, QueueActions, QMainWindow):
     # ---- showing frames ----------------------------------------------------------------
     def _show_frame(self, t: int, original, edited) -> None:
         self.viewer.set_frames(original, edited)
-        self.playback.frame_shown()
+        self.playback.frame_shown(edited is not None)
 
     def _show_preview(self, request, result) -> None:
         original = self.session.original

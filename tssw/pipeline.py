@@ -16,6 +16,7 @@ leaves nothing behind.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import time
 from pathlib import Path
 
@@ -80,6 +81,18 @@ def prepare_clip(seq, info_or_size, fps: float, method: str = DEFAULT_METHOD) ->
     track = prepare_track(seq, fps, smooth=smooth)
     return Clip(track.points, track.forehead, tuple(info_or_size), float(fps),
                 weight=track.weight), track.report  # fmt: skip
+
+
+def weighted_clip(clip: Clip, edit_weight: np.ndarray | None) -> Clip:
+    """``clip`` with its per-frame weight multiplied by ``edit_weight`` ((T,) or None)."""
+    if edit_weight is None:
+        return clip
+    w = np.asarray(edit_weight, dtype=np.float64)
+    if w.shape != (clip.n_frames,):
+        raise ValueError(f"edit_weight must have one value per frame ({clip.n_frames}), "
+                         f"got shape {w.shape}")  # fmt: skip
+    base = np.ones(clip.n_frames) if clip.weight is None else clip.weight
+    return dataclasses.replace(clip, weight=base * np.clip(w, 0.0, 1.0))
 
 
 class FrameRenderer:
@@ -256,6 +269,8 @@ def render(
     preset: str = "veryfast",
     landmark_progress=None,
     overwrite: bool = False,
+    output_size: tuple[int, int] | None = None,
+    edit_weight: np.ndarray | None = None,
 ) -> dict:
     """Render an edited copy of a video.
 
@@ -273,6 +288,10 @@ def render(
         for tracking.
     cancel : object with ``is_set()``; when set the render stops and raises Cancelled.
     overwrite : replace an existing ``output_path`` (otherwise OutputError).
+    output_size : (width, height) of the written frames (rendered at the source's size,
+        then scaled with area averaging); None keeps the source's size.
+    edit_weight : (T,) per-frame edit strength in [0, 1] over the whole video, multiplied
+        into the track's fades (keyframes: :func:`tssw.keyframes.edit_weight`).
 
     Returns
     -------
@@ -301,6 +320,7 @@ def render(
         seq = clip_landmarks(input_path, landmarks=landmarks, progress=landmark_progress,
                              cancel=cancel)  # fmt: skip
         clip, track = prepare_clip(seq, (info.height, info.width), float(info.fps), method)
+        clip = weighted_clip(clip, edit_weight)
         warnings = []
         if not seq.found[a:b].any():  # nothing to edit: copy through, whatever the mode
             warnings.append(f"no face found in frames {a}:{b}; the clip is copied unchanged")
@@ -309,8 +329,9 @@ def render(
         # Every output frame keeps its input time: a variable rate stays variable.
         ts = reader.timestamps()
         t1 = ts[b - 1] + (ts[b] - ts[b - 1] if b < len(ts) else 1.0 / float(info.fps))
+        ow, oh = output_size or (info.width, info.height)
         writer = VideoWriter(
-            out, info.width, info.height, info.fps, crf=crf, preset=preset,
+            out, int(ow), int(oh), info.fps, crf=crf, preset=preset,
             audio_source=str(input_path) if info.has_audio else None,
             audio_range=(float(ts[a]), float(t1)), input_path=str(input_path),
             timestamps=ts[a:b] if info.variable_frame_rate else None, overwrite=True,
@@ -318,7 +339,8 @@ def render(
         t_start = time.perf_counter()
         try:
             renderer = FrameRenderer(clip, mode, method, alpha, beta)
-            stats = _loop(reader, writer, renderer, a, b, progress, cancel)
+            sink = writer if (ow, oh) == (info.width, info.height) else _Scaled(writer)
+            stats = _loop(reader, sink, renderer, a, b, progress, cancel)
         except BaseException:
             writer.abort()
             raise
@@ -333,6 +355,17 @@ def render(
     stats["method"] = method
     stats["warnings"] = warnings
     return stats
+
+
+class _Scaled:
+    """A writer's ``write`` that first scales the frame to the writer's size."""
+
+    def __init__(self, writer) -> None:
+        self.writer = writer
+
+    def write(self, frame: np.ndarray) -> None:
+        size = (self.writer.width, self.writer.height)
+        self.writer.write(cv2.resize(frame, size, interpolation=cv2.INTER_AREA))
 
 
 class _CopyThrough:

@@ -72,6 +72,10 @@ def to_dict(project: Project, autosave: bool = False, folder: str | None = None)
         },
         "landmark_edits": {str(t): _points_to_json(p) for t, p in project.landmark_edits.items()},
         "forehead_edits": {str(t): _points_to_json(p) for t, p in project.forehead_edits.items()},
+        "keyframes": [
+            {"mode": m, "param": k, "keys": [[t, v, r] for t, (v, r) in sorted(keyed.items())]}
+            for (m, k), keyed in project.keyframes.items()
+        ],
     }
 
 
@@ -181,6 +185,10 @@ def apply(project: Project, data: dict, modified: bool = False) -> None:
     project.detected, project.confidence, project.analysed = detected, confidence, analysed
     project.landmark_edits, project.forehead_edits = landmark_edits, forehead_edits
     project.mode_params = params
+    project.keyframes = {  # validated by the schema (frames inside the clip, ramps known)
+        (e["mode"], e["param"]): {int(t): (float(v), str(r)) for t, v, r in e["keys"]}
+        for e in data["keyframes"]
+    }
     project.mode = data["mode"]
     project.alpha, project.beta = float(data["alpha"]), float(data["beta"])
     project.method = data["method"]
@@ -193,4 +201,5 @@ def apply(project: Project, data: dict, modified: bool = False) -> None:
     project.mode_changed.emit(project.mode)
     project.params_changed.emit()
     project.range_changed.emit()
+    project.keyframes_changed.emit()
     project.set_frame(int(data["current_frame"]))

@@ -126,6 +126,27 @@ class ModeParams(_Strict):
     shape: Shape = Shape()
 
 
+Ramp = Literal["linear", "ease"]
+Key = tuple[
+    Annotated[int, Field(ge=0, le=MAX_FRAMES)], Annotated[float, Field(ge=-1e3, le=1e3)], Ramp
+]
+
+
+class KeyframeTrack(_Strict):
+    """The keys of one mode parameter (:mod:`tssw.keyframes`): ``[frame, value, ramp]``."""
+
+    mode: Literal[MODE_NAMES]  # type: ignore[valid-type]
+    param: Annotated[str, StringConstraints(max_length=64)]
+    keys: Annotated[list[Key], Field(min_length=1, max_length=MAX_FRAMES)]
+
+    @model_validator(mode="after")
+    def _keyframable(self) -> KeyframeTrack:
+        from tssw.keyframes import edit_weight
+
+        edit_weight(self.mode, self.param, self.keys, 1)  # ValueError with the reason
+        return self
+
+
 class Document(_Strict):
     format: Literal["tssw-studio-project"]
     version: Annotated[int, Field(ge=1, le=VERSION)]
@@ -143,6 +164,7 @@ class Document(_Strict):
     landmarks: dict[FrameKey, Landmarks] = {}
     landmark_edits: dict[FrameKey, Points68] = {}
     forehead_edits: dict[FrameKey, Points7] = {}
+    keyframes: Annotated[list[KeyframeTrack], Field(max_length=64)] = []
 
     @model_validator(mode="after")
     def _inside_the_clip(self) -> Document:
@@ -151,6 +173,9 @@ class Document(_Strict):
             bad = [k for k in getattr(self, name) if int(k) >= n]
             if bad:
                 raise ValueError(f"{name} has frame {bad[0]} but the clip has {n} frames")
+        bad = [k[0] for track in self.keyframes for k in track.keys if k[0] >= n]
+        if bad:
+            raise ValueError(f"keyframes have frame {bad[0]} but the clip has {n} frames")
         out = n - 1 if self.out_point is None else self.out_point
         if not (self.in_point <= out < n):
             raise ValueError(f"in/out points {self.in_point}-{out} are outside 0-{n - 1}")

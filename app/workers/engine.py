@@ -39,6 +39,7 @@ def open_clip(path: str):
         height=int(info.height),
         fps=info.fps,
         frame_count=int(info.frame_count),
+        has_audio=bool(getattr(info, "has_audio", False)),
     )
 
 
@@ -124,9 +125,23 @@ class PreviewSpec:
     version: int = 0
     warmup: int = WARMUP
     compare_mba: bool = False
+    # Keyframed parameters of the mode: ((param, ((frame, value, ramp), ...)), ...); the
+    # keyed parameter's entry in ``mode_params`` is then its farthest key's value.
+    keyframes: tuple = ()
 
     def mode_key(self) -> tuple:
-        return (self.mode, self.mode_params, self.version)
+        return (self.mode, self.mode_params, self.version, self.keyframes)
+
+    def edit_weight(self, n: int) -> np.ndarray | None:
+        """(n,) per-frame edit weight of the keyframes (None when nothing is keyed)."""
+        if not self.keyframes:
+            return None
+        from tssw.keyframes import edit_weight
+
+        w = np.ones(n)
+        for param, keys in self.keyframes:
+            w *= edit_weight(self.mode, param, keys, n)
+        return w
 
     def warp_key(self) -> tuple:
         return self.mode_key() + (self.alpha, self.beta, self.method)
@@ -199,8 +214,9 @@ class PreviewComputer:
 
     def frame(self, t: int) -> np.ndarray:
         """Frame ``t``: from the frame worker when it has (or is decoding) it, else read."""
-        if self.shared_frames is not None:
-            frame = self.shared_frames.get(t)
+        shared = self.shared_frames  # the GUI thread drops it when a proxy shows frames
+        if shared is not None:
+            frame = shared.get(t)
             if frame is not None:
                 return frame
         return self.reader.frame(t)
@@ -231,6 +247,8 @@ class PreviewComputer:
         """
         Q = clip.control_points(t)
         P = mode.targets(t, Q)
+        if clip.weight is not None and clip.weight[t] < 1.0:
+            P = Q + clip.weight[t] * (P - Q)  # a keyframed parameter, as the export does
         rows = warp_rows(len(P))
         warps = getattr(mode, "warps", True)
         if not final:
@@ -350,6 +368,25 @@ def spec_clip(spec: PreviewSpec, size: tuple[int, int], fps) -> Clip:
         forehead=clip_forehead(spec.points, spec.forehead_anchors),
         size=size,
         fps=float(fps),
+        weight=spec.edit_weight(len(spec.points)),
+    )
+
+
+def spec_sequence(info: ClipInfo, spec: PreviewSpec, confidence: np.ndarray,
+                  corrected: np.ndarray):  # fmt: skip
+    """A ``tssw.landmarks.sequence.LandmarkSequence`` of the spec's landmarks (with edits,
+    forehead points propagated): what the export writes for ``tssw.pipeline.render``.
+    ``confidence`` (T,) per-frame fit confidence (NaN: none), ``corrected`` (T,) bool."""
+    from tssw.landmarks.sequence import LandmarkSequence, VideoIdentity
+
+    return LandmarkSequence(
+        video=VideoIdentity.from_info(info, info.path),
+        points=np.array(spec.points),
+        confidence=np.nan_to_num(np.asarray(confidence, float), nan=0.0),
+        forehead=clip_forehead(spec.points, spec.forehead_anchors),
+        corrected=np.asarray(corrected, bool),
+        meta={"tool": "tssw-studio"},
+        forehead_anchors=sorted(int(t) for t in spec.forehead_anchors),
     )
 
 

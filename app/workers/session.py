@@ -7,6 +7,7 @@ here: it all happens in :mod:`app.workers.engine` / :mod:`app.workers.analysis` 
 
 from __future__ import annotations
 
+import threading
 import time
 
 import numpy as np
@@ -16,8 +17,12 @@ from PySide6.QtGui import QUndoStack
 from app.project.model import Project
 from app.workers import analysis, detector
 from app.workers.engine import FrameRequest, PreviewSpec, mode_kwargs, snapshot_points
+from app.workers.render import RenderService
 from app.workers.retrack import Retracker
 from app.workers.threads import PreviewService, start_generator, wait_for
+
+#: Playhead moves closer together than this are a scrub: previews wait until it rests.
+SCRUB_GAP_S = 0.25
 
 
 class Session(QObject):
@@ -28,6 +33,8 @@ class Session(QObject):
     analysis_progress(int, int) : landmark analysis (done, total).
     message(str, str) : (title, text) for the user.
     status(str) : a short status-bar text.
+    proxy_status(str) : what the scrub proxy of a long-GOP clip is doing ("" for none).
+    proxy_progress(int, int) : the proxy being made (done, total), from its worker.
     """
 
     frame_shown = Signal(int, object, object)
@@ -37,6 +44,8 @@ class Session(QObject):
     warp_done = Signal()
     message = Signal(str, str)
     status = Signal(str)
+    proxy_status = Signal(str)
+    proxy_progress = Signal(int, int)
 
     def __init__(self, project: Project | None = None, parent: QObject | None = None) -> None:
         super().__init__(parent)
@@ -61,6 +70,19 @@ class Session(QObject):
         self.open_worker = None
         self.source_worker = None
         self.retracker = Retracker(self)
+        self.proxy_worker = None
+        self._proxy_cancel = threading.Event()
+        self.proxy_in_use = False
+        # Edited frames rendered ahead of the playhead; playback shows them when cached.
+        self.render = RenderService(self)
+        self.render.failed.connect(lambda text: self.status.emit(f"render cache: {text}"))
+        self.playing = False  # set by the window's playback: cached frames skip previews
+        self.exporting = False  # rendering ahead waits while an export runs
+        self._render_timer = QTimer(self, singleShot=True, interval=400)
+        self._last_move = (-1, 0.0)  # (frame, time) of the last playhead move
+        self._scrub_timer = QTimer(self, singleShot=True, interval=int(1e3 * SCRUB_GAP_S))
+        self._scrub_timer.timeout.connect(self._scrub_rested)
+        self._render_timer.timeout.connect(self.start_render)
         self._open_serial = 0
         self._open_request: tuple = ("", False, None)
         self.original: np.ndarray | None = None
@@ -72,6 +94,8 @@ class Session(QObject):
         self._missing = ""
         p = self.project
         p.frame_changed.connect(lambda _: self.request())
+        p.frame_changed.connect(self._render_follows)
+        p.range_changed.connect(self._render_timer.start)
         p.params_changed.connect(self._on_params)
         p.edits_changed.connect(lambda _: self._on_params())
         p.landmarks_changed.connect(self._on_landmarks)
@@ -126,9 +150,12 @@ class Session(QObject):
         self.stop_workers()
         self.undo.clear()
         self.original, self.original_t, self.result = None, -1, None
+        self.render.reset()
+        self.proxy_in_use = False
         self.project.set_clip(info)
         self.preview.start(computer, frames)
         self.request()
+        self.start_proxy(info.path)
         if then is not None:
             then()
         if analyse:
@@ -169,11 +196,15 @@ class Session(QObject):
         if worker is not None:
             wait_for(worker, 30_000)
         self.stop_workers()
+        self.render.close()
 
     def stop_workers(self) -> None:
         self._warp_timer.stop()
+        self._render_timer.stop()
+        self.render.stop_rendering()
         self.retracker.stop()
-        for name in ("analysis_worker", "warp_worker", "source_worker"):
+        self._proxy_cancel.set()
+        for name in ("analysis_worker", "warp_worker", "source_worker", "proxy_worker"):
             worker = getattr(self, name)
             if worker is not None:
                 worker.quit()
@@ -225,6 +256,84 @@ class Session(QObject):
         self.analysis_done.emit()
         self.request()  # the mode saw a partial clip so far (e.g. its neutral frame)
         self._warp_timer.start()
+        self._render_timer.start()
+
+    # ---- scrub proxy (long-GOP clips) ----------------------------------------------------
+    def start_proxy(self, path: str) -> None:
+        """Check the clip's GOP on a worker; a long one gets an all-intra proxy for the
+        frames shown while scrubbing (made once, on the worker, then swapped in)."""
+        self._proxy_cancel = cancel = threading.Event()
+        serial = self._open_serial
+        self.proxy_status.emit("")
+        self.proxy_worker = start_generator(
+            analysis.scrub_proxy,
+            path,
+            self.proxy_progress.emit,
+            cancel,
+            on_yield=lambda item: self._on_proxy(serial, item),
+            on_error=lambda exc: self.status.emit(f"scrub proxy: {exc}"),
+            on_done=lambda: serial == self._open_serial and setattr(self, "proxy_worker", None),
+        )
+
+    def _on_proxy(self, serial: int, item) -> None:
+        if serial != self._open_serial:
+            if item[0] == "proxy":
+                item[1].close()
+            return
+        if item[0] == "making":
+            self.preview.frames.prefetch = 16  # cache decoded frames around the playhead
+            self.proxy_status.emit(f"long GOP ({item[1]} frames): making a scrub proxy...")
+        elif item[0] == "proxy":
+            self.preview.use_proxy(item[1])
+            self.proxy_in_use = True
+            self.proxy_status.emit(f"scrubbing on a proxy (clip GOP {item[2]} frames)")
+            self.request()
+        else:
+            self.proxy_status.emit("")
+            self.status.emit(item[1])
+
+    # ---- render cache --------------------------------------------------------------------
+    def _render_follows(self, t: int) -> None:
+        """The playhead moved: rendering follows it. While the user scrubs or steps it
+        pauses (the frame and preview workers need the cores) and resumes once they stop;
+        during playback it runs on."""
+        self.render.move(t)
+        if not self.playing and self.analysis_worker is None:
+            self.render.stop_rendering()
+            self._render_timer.start()
+
+    def set_exporting(self, on: bool) -> None:
+        """While an export runs it has the cores: rendering ahead stops, and resumes after."""
+        self.exporting = bool(on)
+        if on:
+            self._render_timer.stop()
+            self.render.stop_rendering()
+        else:
+            self._render_timer.start()
+
+    def set_playing(self, on: bool) -> None:
+        self.playing = bool(on)
+        if on:
+            self._render_timer.stop()
+            self.start_render()
+
+    def start_render(self) -> None:
+        """Render the in/out range ahead of the playhead for the current parameters (after
+        the landmark analysis, and once the user has settled on a value)."""
+        p = self.project
+        spec = self.spec()
+        if spec is None or p.info is None or self.analysis_worker is not None:
+            return
+        if self.exporting:
+            self.render.retarget(spec)
+            return
+        if self.missing_input():
+            self.render.retarget(spec)  # nothing to render until the input is given
+            return
+        corrected = np.zeros(p.frame_count, bool)
+        corrected[p.corrected_frames()] = True
+        self.render.start(spec, p.info, p.confidence, corrected, p.in_point, p.out_point + 1,
+                          p.current_frame)  # fmt: skip
 
     # ---- warp analysis (per-frame curves) ------------------------------------------------
     def start_warp_analysis(self) -> None:
@@ -265,15 +374,24 @@ class Session(QObject):
         p = self.project
         if p.info is None or not p.analysed.any():
             return None
-        params = tuple(sorted(p.mode_params[p.mode].items()))
+        values = dict(p.mode_params[p.mode])
+        keyframes = []
+        for (mode, param), _ in sorted(p.keyframes.items()):
+            if mode == p.mode:
+                from tssw.keyframes import keyed_mode_value
+
+                keys = tuple(p.keys(mode, param))
+                values[param] = keyed_mode_value(mode, param, keys)
+                keyframes.append((param, keys))
+        params, keyframes = tuple(sorted(values.items())), tuple(keyframes)
         key = (p.version, (p.mode, params, p.alpha, p.beta, p.method, self.warmup,
-                           self.compare_mba))  # fmt: skip
+                           self.compare_mba, keyframes))  # fmt: skip
         if self._spec_cache is not None and self._spec_cache[:2] == key:
             return self._spec_cache[2]
         points, forehead = snapshot_points(p)
         spec = PreviewSpec(
             p.mode, params, p.alpha, p.beta, p.method, points, forehead, p.version,
-            self.warmup, self.compare_mba,
+            self.warmup, self.compare_mba, keyframes,
         )  # fmt: skip
         self._spec_cache = (*key, spec)
         return spec
@@ -303,11 +421,37 @@ class Session(QObject):
         if missing != self._missing:
             self._missing = missing
             self.input_missing.emit(missing)
-        self.preview.request(FrameRequest(t, spec, time.perf_counter()))
+        if spec is not None and self.playing and self.render.frame(t) is not None:
+            spec = None  # playing a rendered frame: only the original is needed
+        now = time.perf_counter()
+        last_t, last = self._last_move
+        if t != last_t:
+            self._last_move = (t, now)
+            if spec is not None and not self.playing and now - last < SCRUB_GAP_S:
+                # A scrub or a held arrow key: frames only, so the cores go to showing
+                # them; the preview follows once the playhead rests (or shows cached).
+                self.preview.request(FrameRequest(t, None, now))
+                self._scrub_timer.start()
+                return
+        self._scrub_timer.stop()
+        self.preview.request(FrameRequest(t, spec, now))
+
+    def _scrub_rested(self) -> None:
+        p = self.project
+        if p.info is None:
+            return
+        t = p.current_frame
+        spec = self.spec() if p.analysed[t] else None
+        if spec is not None:
+            self.preview.request_preview(FrameRequest(t, spec, time.perf_counter()))
 
     input_missing = Signal(str)
 
     def _on_params(self) -> None:
+        if self.analysis_worker is None:
+            # Lookups miss at once; rendering resumes once the user settles on a value.
+            self.render.retarget(self.spec())
+            self._render_timer.start()
         self.request()
         if self.analysis_worker is None:
             self._warp_timer.start()  # debounced: restart the curves after the user stops
@@ -315,6 +459,9 @@ class Session(QObject):
     def _on_landmarks(self, a: int, b: int) -> None:
         # While the analysis streams in, only a change of the shown frame matters; after
         # it (a re-track, an undo) any change makes the preview on its way stale.
+        if self.analysis_worker is None and self.project.info is not None:
+            self.render.retarget(self.spec())
+            self._render_timer.start()
         if a <= self.project.current_frame < b or self.result is None:
             self.request()
         elif self.analysis_worker is None:
@@ -330,7 +477,8 @@ class Session(QObject):
         self.last_latency_ms["frame"] = 1e3 * (time.perf_counter() - request.issued)
         self.original, self.original_t = frame, request.t
         keep = self.result is not None and self.result.t == request.t
-        self.frame_shown.emit(request.t, frame, self.result.edited if keep else None)
+        edited = self.result.edited if keep else self.render.frame(request.t)
+        self.frame_shown.emit(request.t, frame, edited)
 
     def _on_preview(self, request: FrameRequest, result) -> None:
         if request.t != self.project.current_frame or self._missing:
