@@ -10,6 +10,7 @@ from tests.app_fixtures import (  # noqa: F401
     open_sample,
     window,
 )
+from tssw.pipeline import DEFAULT_METHOD
 
 
 def test_measurements_export_as_json(qtbot, window, tmp_path):  # noqa: F811
@@ -23,8 +24,9 @@ def test_measurements_export_as_json(qtbot, window, tmp_path):  # noqa: F811
     write_measurements(win, out)
     data = json.loads(out.read_text())
     assert data["format"] == "tssw-studio-measurements" and data["frame_count"] == 75
-    assert data["beta"] == win.project.beta and data["method"] == "tssw"
+    assert data["beta"] == win.project.beta and data["method"] == DEFAULT_METHOD
     speed = data["curves"]["speed"]
     assert len(speed) == 75 and sum(s is not None for s in speed) > 70
     cg = [c for c in data["curves"]["cg"] if c is not None]
-    assert len(cg) > 10 and max(cg) >= 1  # TSSW steps ran CG iterations
+    # the default warps each frame by MBA (no CG); the paper's TSSW runs CG iterations
+    assert len(cg) > 10 and min(cg) >= 0

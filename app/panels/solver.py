@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from PySide6.QtCore import Signal
+from PySide6.QtCore import Qt, Signal
 from PySide6.QtWidgets import (
     QButtonGroup,
     QCheckBox,
@@ -44,7 +44,7 @@ class SolverPanel(QWidget):
              project.params_changed)  # fmt: skip
         self.method = QComboBox()
         self.method.setObjectName("method")
-        self.method.addItems(METHODS)
+        self.method.addItems(list(METHODS))
         self.method.setCurrentText(project.method)
         self.method.currentTextChanged.connect(lambda m: project.set_params(method=m))
         project.params_changed.connect(
@@ -61,10 +61,9 @@ class SolverPanel(QWidget):
             "beta: how closely the warp follows the edited landmarks versus "
             "the previous frame. Higher: sharper edit, more risk of flicker."
         )
-        self.method.setToolTip(
-            "tssw: the paper's temporally smooth solver. The others are "
-            "research baselines (per-frame MBA, MLS, TPS) for comparison."
-        )
+        self.method.setToolTip("\n".join(f"{name}: {text}" for name, text in METHODS.items()))
+        for i, text in enumerate(METHODS.values()):
+            self.method.setItemData(i, text, Qt.ItemDataRole.ToolTipRole)
         form.addRow("alpha (smoothness)", self.alpha)
         form.addRow("beta (feature fit)", self.beta)
         form.addRow("method", self.method)

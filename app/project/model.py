@@ -18,7 +18,8 @@ from PySide6.QtCore import QObject, Signal
 
 from tssw.modes import MODE_NAMES
 from tssw.modes.shape import CONTROL_NAMES as SHAPE_CONTROLS
-from tssw.warp import DEFAULT_ALPHA, DEFAULT_BETA, METHODS
+from tssw.pipeline import DEFAULT_METHOD, METHODS
+from tssw.warp import DEFAULT_ALPHA, DEFAULT_BETA
 
 N_POINTS = 68
 N_FOREHEAD = 7
@@ -84,7 +85,7 @@ class Project(QObject):
         # The engine's defaults: the paper's alpha, beta 5 (see tssw.warp.DEFAULT_BETA).
         self.alpha = DEFAULT_ALPHA
         self.beta = DEFAULT_BETA
-        self.method = "tssw"
+        self.method = DEFAULT_METHOD
         self.path: str | None = None  # where the project was last saved
         self.face_track: int | None = None  # the tracked face the user picked (None: auto)
         self._dirty = False

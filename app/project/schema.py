@@ -39,7 +39,7 @@ from tssw.modes import MODE_NAMES
 from tssw.modes.expression import C_MAX, C_MIN
 from tssw.modes.shape import CONTROL_NAMES as SHAPE_CONTROLS
 from tssw.modes.shape import RANGE as SHAPE_RANGE
-from tssw.warp import METHODS
+from tssw.pipeline import DEFAULT_METHOD, METHODS
 
 FORMAT = "tssw-studio-project"
 VERSION = 1
@@ -158,7 +158,7 @@ class Document(_Strict):
     mode_params: ModeParams = ModeParams()
     alpha: Annotated[float, Field(gt=ALPHA_RANGE[0], le=ALPHA_RANGE[1])] = 0.8
     beta: Annotated[float, Field(gt=BETA_RANGE[0], le=BETA_RANGE[1])] = 5.0
-    method: Literal[METHODS] = "tssw"  # type: ignore[valid-type]
+    method: Literal[tuple(METHODS)] = DEFAULT_METHOD  # type: ignore[valid-type]
     face_track: Annotated[int, Field(ge=0, le=1_000_000)] | None = None
     project_path: Path | None = None  # autosaves only: where the project was saved
     landmarks: dict[FrameKey, Landmarks] = {}

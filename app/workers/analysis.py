@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from app.workers.detector import shared_detector, still_detector
-from app.workers.engine import make_mode, open_clip, spec_clip
+from app.workers.engine import make_mode, method_clip, new_warper, open_clip
 from tssw.errors import TsswError
 from tssw.modes.base import warp_rows
 
@@ -180,15 +180,14 @@ def warp_analysis(spec, size: tuple[int, int], fps: float, level: int = 6):
     are analysed (they need no pixels); other modes yield nothing.
     """
     from tssw.modes.base import GeometricMode
-    from tssw.warp import Warper
 
-    clip = spec_clip(spec, size, fps)
+    clip = method_clip(spec, size, fps)
     mode = make_mode(spec.mode, dict(spec.mode_params))
     if not isinstance(mode, GeometricMode):
         return
     mode.prepare(clip)
     h, w = size
-    warper = Warper(h, w, level, spec.alpha, spec.beta, spec.method)
+    warper = new_warper(spec, size, level)
     has_face = clip.has_face()
     prev = None
     for t in range(clip.n_frames):

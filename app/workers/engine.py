@@ -128,6 +128,8 @@ class PreviewSpec:
     # Keyframed parameters of the mode: ((param, ((frame, value, ramp), ...)), ...); the
     # keyed parameter's entry in ``mode_params`` is then its farthest key's value.
     keyframes: tuple = ()
+    # Frames whose landmarks the user corrected (the track smoother weighs them more).
+    corrected: tuple = field(default=(), compare=False, repr=False)
 
     def mode_key(self) -> tuple:
         return (self.mode, self.mode_params, self.version, self.keyframes)
@@ -205,6 +207,8 @@ class PreviewComputer:
         self._last_full = False
         self._last_warmup = 0
         self._clip: Clip | None = None
+        self._track_key = None
+        self._track = None
         # Measured costs (ms) of one warm-up step and of the final step, for plan().
         self._step_ms = np.nan
         self._final_ms = np.nan
@@ -227,17 +231,23 @@ class PreviewComputer:
             if self._mode is not None and hasattr(self._mode, "close"):
                 self._mode.close()
             self._mode, self._mode_key = None, None
-            self._clip = spec_clip(spec, (self.info.height, self.info.width), self.info.fps)
+            self._clip = self._track_clip(spec)
             mode = make_mode(spec.mode, dict(spec.mode_params))
             mode.prepare(self._clip)
             self._mode, self._mode_key = mode, spec.mode_key()
             self._warp_key = None
         return self._mode, self._clip
 
-    def _new_warper(self, spec: PreviewSpec, method: str):
-        from tssw.warp import Warper
+    def _track_clip(self, spec: PreviewSpec) -> Clip:
+        """:func:`method_clip`, the smoothed track cached per landmark version and method."""
+        key = (spec.version, spec.method, spec.mode_key()[3])
+        if self._track_key != key:
+            self._track = method_clip(spec, (self.info.height, self.info.width), self.info.fps)
+            self._track_key = key
+        return self._track
 
-        return Warper(self.info.height, self.info.width, self.level, spec.alpha, spec.beta, method)
+    def _new_warper(self, spec: PreviewSpec, method: str):
+        return new_warper(spec, (self.info.height, self.info.width), self.level, method)
 
     def _step(self, mode, clip, warper, t: int, frame: np.ndarray | None, final: bool):
         """One pipeline step on frame ``t``; returns (edited, field, Q, P) when ``final``.
@@ -287,6 +297,10 @@ class PreviewComputer:
         as the user pauses (the worker drops the second stage if a newer request came).
         """
         spec = request.preview
+        from tssw.pipeline import method_spec
+
+        if method_spec(spec.method)[1] != "tssw":
+            return [0]  # per-frame methods have no state to warm up
         if self._continues(spec, request.t):
             return [spec.warmup]
         if np.isfinite(self._step_ms) and np.isfinite(self._final_ms):
@@ -301,6 +315,10 @@ class PreviewComputer:
         t0 = time.perf_counter()
         spec, t = request.preview, request.t
         warmup = spec.warmup if warmup is None else warmup
+        from tssw.pipeline import method_spec
+
+        if method_spec(spec.method)[1] != "tssw":
+            warmup = 0  # a per-frame warp: frame t alone is what the export renders
         frame = self.frame(t)
         mode, clip = self._prepare(spec)
         has_face = clip.has_face()
@@ -370,6 +388,39 @@ def spec_clip(spec: PreviewSpec, size: tuple[int, int], fps) -> Clip:
         fps=float(fps),
         weight=spec.edit_weight(len(spec.points)),
     )
+
+
+def method_clip(spec: PreviewSpec, size: tuple[int, int], fps) -> Clip:
+    """The clip the mode sees under the spec's method: for the smoothing methods (the
+    default) the track smoothed exactly as the export's (``tssw.pipeline.prepare_clip``),
+    the raw landmarks otherwise."""
+    from tssw.pipeline import method_spec
+
+    base = spec_clip(spec, size, fps)
+    if not method_spec(spec.method)[0]:
+        return base
+    from types import SimpleNamespace
+
+    from tssw.temporal import prepare_track
+
+    n = len(spec.points)
+    corrected = np.zeros(n, bool)
+    corrected[list(spec.corrected)] = True
+    seq = SimpleNamespace(points=spec.points, forehead=base.forehead, confidence=np.ones(n),
+                          corrected=corrected, cuts=[])  # fmt: skip
+    tr = prepare_track(seq, float(fps))
+    weight = tr.weight if base.weight is None else tr.weight * base.weight
+    return Clip(tr.points, tr.forehead, base.size, base.fps, weight=weight)
+
+
+def new_warper(spec: PreviewSpec, size: tuple[int, int], level: int = 6, method=None):
+    """The ``tssw.Warper`` of a render method (``tssw.pipeline.METHODS``)."""
+    from tssw.pipeline import method_spec
+    from tssw.warp import Warper
+
+    _, wmethod, motion = method_spec(method or spec.method)
+    return Warper(size[0], size[1], level, spec.alpha, spec.beta, wmethod,
+                  motion_compensation=motion)  # fmt: skip
 
 
 def spec_sequence(info: ClipInfo, spec: PreviewSpec, confidence: np.ndarray,

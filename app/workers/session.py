@@ -392,6 +392,7 @@ class Session(QObject):
         spec = PreviewSpec(
             p.mode, params, p.alpha, p.beta, p.method, points, forehead, p.version,
             self.warmup, self.compare_mba, keyframes,
+            tuple(int(t) for t in p.corrected_frames()),
         )  # fmt: skip
         self._spec_cache = (*key, spec)
         return spec
