@@ -266,7 +266,9 @@ class MainWindow(FileActions, QueueActions, PlaybackWiring, QMainWindow):
             text = f"frame {result.t}: no face, shown unchanged"
         else:
             warm = f"warm-up {result.warmup} frames (MBA at t-{result.warmup})"
-            if result.reused_state:
+            if getattr(result, "per_frame", False):
+                warm = "smoothed track, per-frame warp (the export's frame)"
+            elif result.reused_state:
                 warm = f"continued from frame {result.t - 1} ({result.warmup} warm-up frames)"
             text = (
                 f"{st.get('method', '')}: {warm}; CG {st.get('cg_iterations', 0)} it, "

@@ -38,7 +38,9 @@ def test_forehead_points_and_undo(qtbot, window):  # noqa: F811
     assert win.session.undo.count() == 7  # one step per placed point
     # The preview now uses the hand-placed forehead (rows 68.. of its control points).
     r = wait_preview(qtbot, win)
-    np.testing.assert_allclose(r.Q[68:], placed)
+    # the default method moves them with the smoothed head (the hand-placed shape in face
+    # coordinates is kept): within a pixel of where they were put
+    np.testing.assert_allclose(r.Q[68:], placed, atol=1.0)
     win.undo()
     assert np.isnan(win.project.forehead_edits[20][6]).all()
     for _ in range(6):

@@ -30,6 +30,9 @@ def _landmark_cache(tmp_path, monkeypatch):
 def test_alpha_changes_the_preview_through_the_worker(qtbot, window):  # noqa: F811
     win = window
     open_sample(qtbot, win)
+    # alpha weighs the paper's TSSW (the default warps each frame by MBA): choose it
+    win.solver_panel.method.setCurrentText("tssw")
+    assert win.project.method == "tssw"
     win.project.set_frame(50)
     before = wait_preview(qtbot, win)
     assert before.P is not None and before.warmup >= 0
@@ -48,6 +51,11 @@ def test_alpha_changes_the_preview_through_the_worker(qtbot, window):  # noqa: F
     mba = wait_preview(qtbot, win)
     assert mba.stats["method"] == "mba"
     assert not np.allclose(mba.field, after.field)
+    # The default: the smoothed track, warped per frame, said so in the panel.
+    win.solver_panel.method.setCurrentText("smooth")
+    smooth = wait_preview(qtbot, win)
+    assert smooth.per_frame and "per-frame warp" in win.solver_panel.status.text()
+    assert not np.allclose(smooth.field, mba.field)  # the smoothed track moved the points
 
 
 def test_every_mode_previews(qtbot, window, tmp_path):  # noqa: F811

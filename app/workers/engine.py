@@ -169,7 +169,8 @@ class PreviewResult:
     field : (2, H, W) float32 backward displacement (dx, dy) of the final step.
     stats : the warper's stats of the final step.
     warmup : TSSW frames behind this result (0: MBA at ``t``); with ``reused_state`` the
-        previous frame's state was continued, which had ``warmup`` frames behind it.
+        previous frame's state was continued, which had ``warmup`` frames behind it. A
+        per-frame method (``per_frame``) needs none and reports the full warm-up.
     compute_ms : time spent in the worker.
     """
 
@@ -183,6 +184,7 @@ class PreviewResult:
     warmup: int
     compute_ms: float
     reused_state: bool = False
+    per_frame: bool = False  # a per-frame method (the default): no warm-up exists
 
 
 class PreviewComputer:
@@ -227,14 +229,18 @@ class PreviewComputer:
 
     # ---- preview -----------------------------------------------------------------------
     def _prepare(self, spec: PreviewSpec):
-        if self._mode_key != spec.mode_key():
+        from tssw.pipeline import method_spec
+
+        # the mode is prepared on the clip it will edit: the smoothed or the raw track
+        key = (spec.mode_key(), method_spec(spec.method)[0])
+        if self._mode_key != key:
             if self._mode is not None and hasattr(self._mode, "close"):
                 self._mode.close()
             self._mode, self._mode_key = None, None
             self._clip = self._track_clip(spec)
             mode = make_mode(spec.mode, dict(spec.mode_params))
             mode.prepare(self._clip)
-            self._mode, self._mode_key = mode, spec.mode_key()
+            self._mode, self._mode_key = mode, key
             self._warp_key = None
         return self._mode, self._clip
 
@@ -317,7 +323,8 @@ class PreviewComputer:
         warmup = spec.warmup if warmup is None else warmup
         from tssw.pipeline import method_spec
 
-        if method_spec(spec.method)[1] != "tssw":
+        per_frame = method_spec(spec.method)[1] != "tssw"
+        if per_frame:
             warmup = 0  # a per-frame warp: frame t alone is what the export renders
         frame = self.frame(t)
         mode, clip = self._prepare(spec)
@@ -354,6 +361,9 @@ class PreviewComputer:
         if spec.compare_mba:
             mba_warper = self._new_warper(spec, "mba")
             mba_img = self._step(mode, clip, mba_warper, t, frame, final=True)[0]
+        if per_frame:  # nothing is missing: report the full warm-up as done
+            return PreviewResult(t, edited, mba_img, Q, P, fld, stats, spec.warmup, _ms(t0),
+                                 False, per_frame=True)  # fmt: skip
         return PreviewResult(t, edited, mba_img, Q, P, fld, stats, warmup, _ms(t0), reused)
 
 

@@ -96,16 +96,32 @@ def prepare_track(seq, fps: float, *, smooth: bool = True,
         plan.bridged[:] = False
         return PreparedTrack(points.copy(), fh.copy() if has_fh else None, plan.weight, plan,
                              plan.report(has))  # fmt: skip
-    allp = np.concatenate([points, fh], 1) if has_fh else points
     conf = _confidence(seq)
-    conf_all = np.concatenate([conf, np.ones((len(points), allp.shape[1] - 68))], 1)
-    out, plan = smooth_points(allp, fps, confidence=conf_all[:, :68], cuts=cuts,
+    out, plan = smooth_points(points, fps, confidence=conf, cuts=cuts,
                               corrected=getattr(seq, "corrected", None), settings=s)  # fmt: skip
-    del conf_all
     # a point the smoother could not support anywhere in its run keeps the detector's value
-    raw_ok = np.isfinite(allp)
-    hole = ~np.isfinite(out) & raw_ok
-    out[hole] = allp[hole]
-    sm = out[:, :68]
-    f = out[:, 68:] if has_fh else None
-    return PreparedTrack(sm, f, plan.weight, plan, plan.report(has))
+    hole = ~np.isfinite(out) & np.isfinite(points)
+    out[hole] = points[hole]
+    f = _follow(fh, points, out) if has_fh else None
+    return PreparedTrack(out, f, plan.weight, plan, plan.report(has))
+
+
+def _follow(forehead, raw68, smooth68):
+    """Forehead points moved with the smoothed head: ``S_hat_t(S_t^-1(F_t))``.
+
+    The forehead rows are placed by hand or from the head's pose (never detected), so their
+    shape in face coordinates is kept as given (a hand-placed set stays where the user put
+    it relative to the face) and only the head's motion is replaced by the smoothed one.
+    """
+    from tssw.temporal.smooth import _apply, _invert, _similarities
+
+    n = len(raw68)
+    w = np.ones((n, 68))
+    raw_m = _similarities(raw68, w)
+    sm_m = _similarities(np.where(np.isfinite(smooth68), smooth68, np.nan), w)
+    ok = np.isfinite(raw_m).all(axis=(1, 2)) & np.isfinite(sm_m).all(axis=(1, 2))
+    out = np.array(forehead, dtype=np.float64)
+    if ok.any():
+        moved = _apply(sm_m[ok], _apply(_invert(raw_m[ok]), out[ok]))
+        out[ok] = moved
+    return out
