@@ -52,10 +52,12 @@ def test_queue_renders_cancels_and_saves_presets(qtbot, window, tmp_path):  # no
     assert e.cleanup and not os.path.exists(e.cleanup)  # the landmarks file is removed
     assert q.entries[other].status == "cancelled"
     assert not os.path.exists(tmp_path / "out2" / "grid_bbaf2n_expression.mp4")
+    # the dock learns the end through the queue's last status signal: wait for it to arrive
+    qtbot.waitUntil(lambda: "done" in win.queue_view.tree.topLevelItem(row).text(2),
+                    timeout=10_000)  # fmt: skip
     win.queue_view.tree.setCurrentItem(win.queue_view.tree.topLevelItem(row))
     assert win.queue_view.open_button.isEnabled() and not win.queue_view.cancel_button.isEnabled()
-    assert "done" in win.queue_view.tree.topLevelItem(row).text(2)
-    assert win.queue_view.bars[row].value() == 100
+    qtbot.waitUntil(lambda: win.queue_view.bars[row].value() == 100, timeout=10_000)
     # queued again: the output exists, so it is skipped like `tssw batch` does
     (again,) = win.add_to_queue(str(out))
     qtbot.waitUntil(lambda: not q.busy(), timeout=60_000)
