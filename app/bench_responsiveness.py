@@ -278,19 +278,7 @@ def main(argv=None) -> int:
     warm = s.result.warmup
 
     # Scrub: random frames, time until shown.
-    rng = np.random.default_rng(0)
-    scrub = []
-    shown = {}
-    s.frame_shown.connect(lambda t, *_: shown.__setitem__("t", t))
-    for t in rng.integers(0, win.project.frame_count, 6 if args.quick else 20):
-        t = int(t)
-        if t == win.project.current_frame:
-            continue
-        shown.clear()
-        t0 = time.perf_counter()
-        win.project.set_frame(t)
-        wait(app, lambda t=t: shown.get("t") == t, 10)
-        scrub.append(1e3 * (time.perf_counter() - t0))
+    scrub = _scrub(app, win, 6 if args.quick else 20, seed=0)
     stall = dog.worst
     sweep_worst, sweep_sizes = window_size_sweep(app, win)
     t0 = time.perf_counter()
