@@ -68,7 +68,9 @@ def test_progress_rates_are_real_and_stages_time_themselves(tmp_path):
     assert proc.wait(timeout=120) == 0
     text = b"".join(chunks).decode(errors="replace")
     rates = [float(r) for r in re.findall(r"([\d.]+)/s", text)]
-    assert rates and max(rates) < 2000, text  # the first update used to print ~230000/s
+    # the first update used to print ~230000/s; a render over before the bar has a rate
+    # shows "--.-/s" (a quiet machine renders these 40 frames in half a second)
+    assert "/s" in text and all(r < 2000 for r in rates), text
     done = [m.start() for m in re.finditer(r"landmarks \d+ done in", text)]
     first_render = text.index("render [")
     assert done and done[0] < first_render, text
