@@ -27,7 +27,6 @@ region of the face is covered (:mod:`tssw.landmarks.occlusion`).
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -37,7 +36,7 @@ from tssw.landmarks.detector import DlibDetector, box_iou, to_gray
 from tssw.landmarks.filters import OneEuroFilter
 from tssw.landmarks.layout import STABLE
 from tssw.landmarks.occlusion import RegionAppearance
-from tssw.landmarks.similarity import fit_similarity
+from tssw.landmarks.track_result import TrackResult
 from tssw.temporal import identity as ident
 from tssw.temporal.shots import ShotDetector
 
@@ -46,41 +45,6 @@ MAX_LOST = 32
 
 NAN68 = np.full((68, 2), np.nan)
 NAN68.setflags(write=False)
-
-
-@dataclass
-class TrackResult:
-    """The tracker's answer for one frame.
-
-    Attributes
-    ----------
-    index : int
-        Frame index (0-based, in the order frames were given).
-    points : (68, 2) float array
-        The chosen track's landmarks, ``(x, y)`` pixels; all NaN when it is not in the frame.
-    confidence : float
-        In [0, 1], 0 when there is no face (see :mod:`tssw.landmarks.confidence`).
-    track_id : int
-        The chosen track's id, -1 when no face was found for it in this frame.
-    detected : bool
-        True when the full detector ran on this frame and confirmed or (re)started the track.
-    faces : dict
-        Every track present in this frame: ``{track_id: (68, 2) points}`` (unfiltered).
-    point_confidence : (68,) float array or None
-        Per-point confidence in [0, 1]: at most ``confidence``, lower on a covered region
-        (:mod:`tssw.landmarks.occlusion`); zeros when there is no face. None: not computed.
-    cut : bool
-        True when this frame starts a new shot (:mod:`tssw.temporal.shots`).
-    """
-
-    index: int
-    points: np.ndarray
-    confidence: float
-    track_id: int
-    detected: bool
-    faces: dict = field(default_factory=dict)
-    point_confidence: np.ndarray | None = None
-    cut: bool = False
 
 
 def _anchor(points: np.ndarray) -> tuple[np.ndarray, float]:
@@ -482,6 +446,8 @@ class FaceTracker:
         it keeps its own landmarks). No detector runs after the first frame, so the
         correction carries forward instead of being replaced by a fresh detection.
         """
+        from tssw.landmarks.retrack import follow_from
+
         return follow_from(self, frames, points, progress, cancel, total)
 
     def _result(self, index: int, live: list[_Track], frame, cut: bool) -> TrackResult:
@@ -509,59 +475,3 @@ class FaceTracker:
         return TrackResult(
             index, pts, chosen.confidence, chosen.id, chosen.detected, faces, point_conf, cut
         )
-
-
-def follow_from(
-    tracker: FaceTracker,
-    frames: Iterable[np.ndarray],
-    points: np.ndarray,
-    progress: Callable[[int, int | None], None] | None = None,
-    cancel=None,
-    total: int | None = None,
-) -> Iterator[TrackResult]:
-    """Re-track forward from hand-corrected points (see :meth:`FaceTracker.follow`)."""
-    frames = iter(frames)
-    first = next(frames, None)
-    if first is None:
-        return
-    pts = np.asarray(points, dtype=np.float64)
-    if pts.shape != (68, 2) or not np.isfinite(pts).all():
-        raise ValueError(f"points must be a finite (68, 2) array, got shape {pts.shape}")
-    gray = to_gray(first)
-    c, r = _anchor(pts)
-    # The box the predictor expects, tied to the STABLE points: from the detection that
-    # matches the corrected face on its own frame, else the typical detector box.
-    box_rel = _TYPICAL_BOX_REL
-    for face in tracker.detector.detect(gray)[: tracker.max_faces]:
-        fc, fr = _anchor(face.points)
-        if np.linalg.norm(fc - c) < 0.5 * r and 0.7 < fr / r < 1.4:
-            box_rel = (np.asarray(face.bbox, dtype=np.float64) - np.r_[fc, fc]) / fr
-            break
-    tr = _Track.__new__(_Track)
-    tr.id, tr.box_rel, tr.points, tr.confidence = tracker.track_id, box_rel, pts, 1.0
-    tr.center, tr.detected, tr.last_box = c, False, None
-    # dlib's predictor fits from the box alone, not from a starting shape, so a correction
-    # cannot be fed in: it is carried as the offset from the predictor's own fit on frame
-    # k, turned and scaled with the head (the similarity from that fit to each later fit).
-    tracker._follow(gray, tr)
-    base = tr.points.copy()
-    offset = pts - base
-    tr.points = pts
-    for index, frame in enumerate(frames, start=1):
-        if cancel is not None and cancel.is_set():
-            raise Cancelled("landmark re-tracking was cancelled")
-        tracker._follow(to_gray(frame), tr)
-        if tr.confidence < tracker.min_confidence:
-            return  # the fit degraded: the frames from here keep their own landmarks
-        fit = tr.points.copy()
-        m = fit_similarity(base, fit)
-        tr.points = fit + offset @ m[:, :2].T
-        out = tr.points.copy()
-        yield TrackResult(index, out, tr.confidence, tr.id, False, {tr.id: out})
-        if progress is not None:
-            progress(index, total)
-
-
-# The detector's box relative to the STABLE anchor (centre, RMS radius), measured on the
-# bundled sample's frontal face: used when no detection matches the corrected face.
-_TYPICAL_BOX_REL = np.array([-2.5, -2.1, 2.45, 2.9])
