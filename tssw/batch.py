@@ -54,6 +54,8 @@ class Job:
     look : a preset document (:func:`tssw.presets.to_dict`), already validated.
     frame_range : "A:B" or None; track : face track K (None: the largest face);
     landmarks : a landmarks JSON of the input or None (track, cached).
+    prepared : a chunk of a split clip: the parent's prepared track of the whole clip
+    (:mod:`tssw.batch_prepared`), used instead of loading and smoothing it again.
     """
 
     index: int
@@ -64,6 +66,7 @@ class Job:
     track: int | None = None
     landmarks: str | None = None
     crf: int = 18
+    prepared: str | None = None
 
     @property
     def mode(self) -> str:
@@ -270,6 +273,7 @@ def check_paths(job: Job, worker: str) -> None:
     """Raise BatchError naming ``worker`` when it cannot read a file of ``job``."""
     params = job.look.get("params", {})
     needed = [("input", job.input), ("landmarks", job.landmarks)]
+    needed += [("prepared track", job.prepared)]
     needed += [(k, params.get(k)) for k in presets.PATH_PARAMS]
     for what, path in needed:
         if path and not (os.path.isfile(path) and os.access(path, os.R_OK)):
@@ -288,7 +292,7 @@ def run_job(job: Job, *, overwrite=False, progress=None, cancel=None, worker=Non
     ``progress(done, total)`` gets rendered frames; ``cancel.is_set()`` stops the clip (the
     entry says ``cancelled``, no output is left).
     """
-    from tssw.pipeline import render
+    from tssw.pipeline import render, render_prepared
 
     worker = worker or f"{socket.gethostname()}:{os.getpid()}"
     entry = {"input": job.input, "output": job.output, "status": "failed", "frames": 0,
@@ -303,15 +307,24 @@ def run_job(job: Job, *, overwrite=False, progress=None, cancel=None, worker=Non
             return entry
         look = presets.from_dict(job.look, source=os.path.basename(job.input))
         kw = look.render_kwargs()
-        landmarks = job.landmarks
-        if job.track is not None and landmarks is None:
-            landmarks = _track_landmarks(job.input, job.track, None, cancel)
         if overwrite and "overwrite" in inspect.signature(render).parameters:
             kw["overwrite"] = True
         os.makedirs(os.path.dirname(job.output), exist_ok=True)
-        stats = render(job.input, job.output, kw.pop("mode"), kw.pop("params"),
-                       landmarks=landmarks, frame_range=job.frame_range, progress=progress,
-                       cancel=cancel, crf=job.crf, **kw)  # fmt: skip
+        if job.prepared is not None:  # a chunk: the parent prepared the whole track once
+            from tssw import batch_prepared
+
+            clip, track, found = batch_prepared.load(job.prepared, job.input)
+            stats = render_prepared(job.input, job.output, kw.pop("mode"), kw.pop("params"),
+                                    clip=clip, track=track, found=found,
+                                    frame_range=job.frame_range, progress=progress,
+                                    cancel=cancel, crf=job.crf, **kw)  # fmt: skip
+        else:
+            landmarks = job.landmarks
+            if job.track is not None and landmarks is None:
+                landmarks = _track_landmarks(job.input, job.track, None, cancel)
+            stats = render(job.input, job.output, kw.pop("mode"), kw.pop("params"),
+                           landmarks=landmarks, frame_range=job.frame_range, progress=progress,
+                           cancel=cancel, crf=job.crf, **kw)  # fmt: skip
         entry.update(status="done", frames=int(stats["frames"]), faces=int(stats["faces"]),
                      render_fps=round(float(stats["fps"]), 2))  # fmt: skip
     except Cancelled as exc:

@@ -3,8 +3,10 @@
 :func:`run_split` replaces each long job by chunk jobs (frame ranges starting at cuts, see
 :mod:`tssw.chunks`) written to a hidden folder beside the output, runs everything on the
 executor, then joins each clip's chunks into its output and reports one entry per clip.
-The clip's landmarks are tracked (and cached) before its chunks start, so the workers do
-not each track the whole clip. The chunk folder is removed whatever happens.
+The clip is prepared once before its chunks start (landmarks tracked or loaded, shot cuts
+from the tracker's, the smoothed track and the frame index saved for the chunks:
+:mod:`tssw.batch_prepared`), so no worker loads, smooths or decodes the whole clip again.
+The chunk folder is removed whatever happens.
 """
 
 from __future__ import annotations
@@ -30,25 +32,25 @@ class _Parent:
     prepare_seconds: float  # landmarks made sure of and cuts found, before the chunks
 
 
-def _landmarks(job, info, cancel):
+def _landmarks(job, cancel):
+    """The landmarks file argument of :func:`tssw.pipeline.clip_landmarks` for ``job``."""
     from tssw.batch import _track_landmarks
-    from tssw.landmarks import cache
-    from tssw.pipeline import clip_landmarks
 
-    if job.landmarks is not None:
-        return job.landmarks
-    if job.track is not None:
+    if job.landmarks is None and job.track is not None:
         return _track_landmarks(job.input, job.track, None, cancel)
-    # Already cached (tssw.landmarks.cache): no need to read it here.
-    if not cache.entry_path(cache.source_key(job.input), info.frame_count).is_file():
-        clip_landmarks(job.input, cancel=cancel)  # tracked once: every chunk finds it
-    return None
+    return job.landmarks  # None: the cache (tracked here, once, when not cached yet)
 
 
 def _split(job, parts, min_chunk, cancel, executor):
-    """(pieces, number of cuts, video info, landmarks) of a job, or None to run it whole."""
+    """(pieces, number of cuts, video info, landmarks, prepared track file) of a job, or
+    None to run it whole.
+
+    The whole clip is prepared here once (landmarks, shot cuts, the smoothed track and the
+    frame index: :mod:`tssw.batch_prepared`); its chunks only render their ranges.
+    """
+    from tssw import batch_prepared, presets
     from tssw.chunks import clip_cuts, plan_chunks
-    from tssw.pipeline import parse_range
+    from tssw.pipeline import DEFAULT_METHOD, clip_landmarks, parse_range, prepare_clip
     from tssw.video import open_video
 
     with open_video(job.input) as reader:
@@ -56,11 +58,28 @@ def _split(job, parts, min_chunk, cancel, executor):
     a, b = parse_range(job.frame_range, info.frame_count)
     if b - a < 2 * min_chunk:
         return None
-    landmarks = _landmarks(job, info, cancel)
-    # the cut search decodes the clip once, in ``parts`` stretches on the workers (cached)
-    cuts = [c for c in clip_cuts(job.input, parts, cancel, executor.map) if a < c < b]
+    landmarks = _landmarks(job, cancel)
+    seq = clip_landmarks(job.input, landmarks=landmarks, cancel=cancel)
+    # The tracker's own shot cuts (tssw.temporal.shots) when the landmarks have them; else
+    # one search of the clip, in ``parts`` stretches on the workers (cached beside them).
+    cuts = list(seq.cuts) or clip_cuts(job.input, parts, cancel, executor.map)
+    cuts = [c for c in cuts if a < c < b]
     pieces = plan_chunks(cuts, a, b, parts, min_chunk)
-    return (pieces, len(cuts), info, landmarks) if len(pieces) > 1 else None
+    if len(pieces) < 2:
+        return None
+    method = presets.from_dict(job.look).render_kwargs().get("method", DEFAULT_METHOD)
+    clip, report = prepare_clip(seq, (info.height, info.width), float(info.fps), method)
+    stem = os.path.splitext(os.path.basename(job.output))[0]
+    folder = os.path.join(os.path.dirname(job.output),
+                          f".tssw-chunks-{stem}-{uuid.uuid4().hex[:8]}")  # fmt: skip
+    os.makedirs(folder)
+    try:
+        prepared = batch_prepared.save(os.path.join(folder, "track.npz"), job.input, clip,
+                                       report, seq.found)  # fmt: skip
+    except BaseException:
+        shutil.rmtree(folder, ignore_errors=True)
+        raise
+    return pieces, len(cuts), info, landmarks, prepared
 
 
 def run_split(jobs, executor, overwrite, on_event, cancel, parts, min_chunk) -> list[dict]:
@@ -69,51 +88,50 @@ def run_split(jobs, executor, overwrite, on_event, cancel, parts, min_chunk) -> 
 
     run, parents = [], {}
     next_index = max((j.index for j in jobs), default=0) + 1
-    for job in jobs:
-        plan = None
-        t_prepare = time.perf_counter()
-        if overwrite or not os.path.exists(job.output):
-            try:
-                plan = _split(job, parts, min_chunk, cancel, executor)
-            except (TsswError, ValueError, OSError):
-                plan = None  # the clip's own task reports the problem
-        if plan is None:
-            run.append(job)
-            continue
-        prepared = time.perf_counter() - t_prepare
-        pieces, cuts, info, landmarks = plan
-        stem = os.path.splitext(os.path.basename(job.output))[0]
-        folder = os.path.join(os.path.dirname(job.output),
-                              f".tssw-chunks-{stem}-{uuid.uuid4().hex[:8]}")  # fmt: skip
-        subs = []
-        for k, (s, e) in enumerate(pieces):
-            sub = dataclasses.replace(job, index=next_index, frame_range=f"{s}:{e}",
-                                      output=os.path.join(folder, f"chunk-{k:03d}.mp4"),
-                                      landmarks=landmarks)  # fmt: skip
-            next_index += 1
-            subs.append(sub)
-        run.extend(subs)
-        parents[job.index] = _Parent(job, subs, folder, pieces, cuts, info, t_prepare, prepared)
-    if not parents and not run:
-        raise BatchError("nothing to render")
-    owner = {sub.index: p for p, par in parents.items() for sub in par.subs}
-    done: dict[int, int] = {}
-
-    def relay(ev):
-        kind, i, a, _ = ev
-        if i not in owner:
-            return on_event(ev)
-        p = parents[owner[i]]
-        if kind == "start" and not any(s.index in done for s in p.subs):
-            done[i] = 0
-            on_event(("start", p.job.index, None, None))
-        elif kind == "frames":
-            done[i] = a
-            total = sum(e - s for s, e in p.pieces)
-            on_event(("frames", p.job.index, sum(done.get(s.index, 0) for s in p.subs), total))
-        return None
-
     try:
+        for job in jobs:
+            plan = None
+            t_prepare = time.perf_counter()
+            if overwrite or not os.path.exists(job.output):
+                try:
+                    plan = _split(job, parts, min_chunk, cancel, executor)
+                except (TsswError, ValueError, OSError):
+                    plan = None  # the clip's own task reports the problem
+            if plan is None:
+                run.append(job)
+                continue
+            prepared = time.perf_counter() - t_prepare
+            pieces, cuts, info, landmarks, track = plan
+            folder = os.path.dirname(track)
+            subs = []
+            for k, (s, e) in enumerate(pieces):
+                sub = dataclasses.replace(job, index=next_index, frame_range=f"{s}:{e}",
+                                          output=os.path.join(folder, f"chunk-{k:03d}.mp4"),
+                                          landmarks=landmarks, prepared=track)  # fmt: skip
+                next_index += 1
+                subs.append(sub)
+            run.extend(subs)
+            parents[job.index] = _Parent(job, subs, folder, pieces, cuts, info, t_prepare, prepared)
+        if not parents and not run:
+            raise BatchError("nothing to render")
+        owner = {sub.index: p for p, par in parents.items() for sub in par.subs}
+        done: dict[int, int] = {}
+
+        def relay(ev):
+            kind, i, a, _ = ev
+            if i not in owner:
+                return on_event(ev)
+            p = parents[owner[i]]
+            if kind == "start" and not any(s.index in done for s in p.subs):
+                done[i] = 0
+                on_event(("start", p.job.index, None, None))
+            elif kind == "frames":
+                done[i] = a
+                total = sum(e - s for s, e in p.pieces)
+                on_event(("frames", p.job.index, sum(done.get(s.index, 0) for s in p.subs),
+                          total))  # fmt: skip
+            return None
+
         results = executor.run(run, overwrite, relay, cancel)
         by_index = {j.index: e for j, e in zip(run, results, strict=True)}
         entries = []

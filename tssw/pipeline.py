@@ -300,6 +300,65 @@ def render(
     detected, bridged, faded and lost: :mod:`tssw.temporal`) and ``warnings`` (one-line
     texts, e.g. a clip without a face copied through).
     """
+
+    def track(info):
+        seq = clip_landmarks(input_path, landmarks=landmarks, progress=landmark_progress,
+                             cancel=cancel)  # fmt: skip
+        clip, report = prepare_clip(seq, (info.height, info.width), float(info.fps), method)
+        return weighted_clip(clip, edit_weight), report, seq.found
+
+    return _render(input_path, output_path, mode, params, track, method=method, alpha=alpha,
+                   beta=beta, frame_range=frame_range, progress=progress, cancel=cancel,
+                   crf=crf, preset=preset, landmark_progress=landmark_progress,
+                   overwrite=overwrite, output_size=output_size)  # fmt: skip
+
+
+def render_prepared(
+    input_path,
+    output_path,
+    mode,
+    params: dict | None = None,
+    *,
+    clip: Clip,
+    track: dict,
+    found: np.ndarray,
+    method: str = DEFAULT_METHOD,
+    alpha: float = DEFAULT_ALPHA,
+    beta: float = DEFAULT_BETA,
+    frame_range=None,
+    progress=None,
+    cancel=None,
+    crf: int = 18,
+    preset: str = "veryfast",
+    landmark_progress=None,
+    overwrite: bool = False,
+    output_size: tuple[int, int] | None = None,
+) -> dict:
+    """:func:`render` with the track prepared elsewhere (no landmarks loaded, no smoothing).
+
+    A split render (:mod:`tssw.batch_split`) prepares a long clip's track once and renders
+    its chunks with it. ``clip`` is what :func:`prepare_clip` (then :func:`weighted_clip`)
+    returns for the whole video and ``method``, ``track`` its report, ``found`` (T,) bool
+    the landmark sequence's detected frames; the other arguments are :func:`render`'s, and
+    so is the output (frame for frame, for the same ``clip``).
+    """
+
+    def given(info):
+        if clip.n_frames != info.frame_count or tuple(clip.size) != (info.height, info.width):
+            raise ValueError(f"the prepared track ({clip.n_frames} frames of {clip.size}) is "
+                             f"not of {input_path}")  # fmt: skip
+        return clip, track, np.asarray(found, dtype=bool)
+
+    return _render(input_path, output_path, mode, params, given, method=method, alpha=alpha,
+                   beta=beta, frame_range=frame_range, progress=progress, cancel=cancel,
+                   crf=crf, preset=preset, landmark_progress=landmark_progress,
+                   overwrite=overwrite, output_size=output_size)  # fmt: skip
+
+
+def _render(input_path, output_path, mode, params, prepared, *, method, alpha, beta,
+            frame_range, progress, cancel, crf, preset, landmark_progress, overwrite,
+            output_size) -> dict:  # fmt: skip
+    """The body of :func:`render`; ``prepared(info) -> (clip, track report, found)``."""
     from tssw.video import VideoWriter, open_video
 
     _, wmethod, _ = method_spec(method)
@@ -317,12 +376,9 @@ def render(
         for src in getattr(mode, "source_paths", ()):
             mode.attach_landmarks(src, clip_landmarks(src, progress=landmark_progress,
                                                       cancel=cancel))  # fmt: skip
-        seq = clip_landmarks(input_path, landmarks=landmarks, progress=landmark_progress,
-                             cancel=cancel)  # fmt: skip
-        clip, track = prepare_clip(seq, (info.height, info.width), float(info.fps), method)
-        clip = weighted_clip(clip, edit_weight)
+        clip, track, found = prepared(info)
         warnings = []
-        if not seq.found[a:b].any():  # nothing to edit: copy through, whatever the mode
+        if not found[a:b].any():  # nothing to edit: copy through, whatever the mode
             warnings.append(f"no face found in frames {a}:{b}; the clip is copied unchanged")
             mode = _CopyThrough()
         mode.prepare(clip)
