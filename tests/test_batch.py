@@ -217,6 +217,8 @@ def test_split_at_cuts_joins_without_seam(tmp_path):
         rep = batch.run_batch(jobs, tmp_path / "out", pool, split=2, min_chunk=25)
     entry = rep["clips"][0]
     assert entry["status"] == "done" and entry["chunks"] == 2 and entry["frames"] == 120
+    # the tracker's cuts (in the landmarks) are used, with no second search of the clip
+    assert (entry["cuts"], entry["cuts_from"]) == (3, "landmarks")
     assert sorted(os.listdir(tmp_path / "out")) == ["batch-report.json", "shots_expression.mp4"]
     ts1, one, audio1 = _decoded(tmp_path / "one.mp4")
     ts2, joined, audio2 = _decoded(jobs[0].output)

@@ -26,10 +26,10 @@ class _Parent:
     subs: list
     folder: str
     pieces: list
-    cuts: int
+    cuts: tuple  # (how many, "landmarks" (the tracker's) or "search")
     info: object
     t0: float
-    prepare_seconds: float  # landmarks made sure of and cuts found, before the chunks
+    prepare_seconds: float  # the clip prepared (landmarks, cuts, track), before the chunks
 
 
 def _landmarks(job, cancel):
@@ -42,8 +42,8 @@ def _landmarks(job, cancel):
 
 
 def _split(job, parts, min_chunk, cancel, executor):
-    """(pieces, number of cuts, video info, landmarks, prepared track file) of a job, or
-    None to run it whole.
+    """(pieces, (number of cuts, where from), video info, landmarks, prepared track file)
+    of a job, or None to run it whole.
 
     The whole clip is prepared here once (landmarks, shot cuts, the smoothed track and the
     frame index: :mod:`tssw.batch_prepared`); its chunks only render their ranges.
@@ -62,6 +62,7 @@ def _split(job, parts, min_chunk, cancel, executor):
     seq = clip_landmarks(job.input, landmarks=landmarks, cancel=cancel)
     # The tracker's own shot cuts (tssw.temporal.shots) when the landmarks have them; else
     # one search of the clip, in ``parts`` stretches on the workers (cached beside them).
+    source = "landmarks" if seq.cuts else "search"
     cuts = list(seq.cuts) or clip_cuts(job.input, parts, cancel, executor.map)
     cuts = [c for c in cuts if a < c < b]
     pieces = plan_chunks(cuts, a, b, parts, min_chunk)
@@ -79,7 +80,7 @@ def _split(job, parts, min_chunk, cancel, executor):
     except BaseException:
         shutil.rmtree(folder, ignore_errors=True)
         raise
-    return pieces, len(cuts), info, landmarks, prepared
+    return pieces, (len(cuts), source), info, landmarks, prepared
 
 
 def run_split(jobs, executor, overwrite, on_event, cancel, parts, min_chunk) -> list[dict]:
@@ -180,7 +181,8 @@ def _join(p: _Parent, by_index: dict, cancel) -> dict:
     frames = sum(e["frames"] for e in parts)
     entry.update(status="done", frames=frames, faces=sum(e["faces"] for e in parts),
                  seconds=round(seconds, 3), fps=round(frames / max(seconds, 1e-9), 2),
-                 chunks=len(parts), cuts=p.cuts, prepare_seconds=round(p.prepare_seconds, 3),
+                 chunks=len(parts), cuts=p.cuts[0], cuts_from=p.cuts[1],
+                 prepare_seconds=round(p.prepare_seconds, 3),
                  chunk_seconds=[e["seconds"] for e in parts],
                  join_seconds=round(t_join, 3))  # fmt: skip
     return entry
