@@ -114,6 +114,8 @@ def run(args) -> dict:
         settings += [("dask", n) for n in counts]
     times: dict = {s: [] for s in settings}
     cpu: dict = {s: [] for s in settings}
+    parent: dict = {s: [] for s in settings}  # CPU of this process (the batch's parent)
+    per_clip: dict = {s: [] for s in settings}  # seconds of each clip in its worker
     with tempfile.TemporaryDirectory(prefix="tssw-bench-batch-") as tmp, ExitStack() as stack:
         jobs = plan([str(c) for c in clips], tmp, look)
         executors = {s: stack.enter_context(_executor(*s)) for s in settings}
@@ -122,25 +124,34 @@ def run(args) -> dict:
         for rep in range(-1, args.repeats):  # run -1: untimed warm-up of every executor
             for s, ex in executors.items():
                 t0, c0 = time.perf_counter(), cpu_seconds(pids[s])
+                p0 = cpu_seconds([os.getpid()])
                 report = run_batch(jobs, tmp, ex, overwrite=True)
                 if rep >= 0:
                     times[s].append(time.perf_counter() - t0)
                     cpu[s].append(cpu_seconds(pids[s]) - c0)
+                    parent[s].append(cpu_seconds([os.getpid()]) - p0)
+                    per_clip[s].append([c["seconds"] for c in report["clips"]])
                 bad = [c for c in report["clips"] if c["status"] != "done"]
                 if bad:
                     raise RuntimeError(f"{bad[0]['input']}: {bad[0]['status']}: {bad[0]['reason']}")
                 if rep >= 0:
+                    clip_s = per_clip[s][-1]
                     print(f"  run {rep + 1} {s[0]} x{s[1]}: {times[s][-1]:.2f} s, "
-                          f"CPU {cpu[s][-1]:.1f} s; load {load()}", flush=True)  # fmt: skip
+                          f"CPU {cpu[s][-1]:.1f} s (parent {parent[s][-1]:.2f} s); per clip "
+                          + " ".join(f"{x:.2f}" for x in clip_s)
+                          + f" s (sum {sum(clip_s):.1f}); load {load()}", flush=True)  # fmt: skip
     rows = [{"executor": k, "workers": n, "seconds": t, "median": float(np.median(t)),
-             "cpu_median": float(np.median(cpu[(k, n)]))}
+             "cpu_median": float(np.median(cpu[(k, n)])),
+             "parent_cpu_median": float(np.median(parent[(k, n)])),
+             "clip_seconds": per_clip[(k, n)],
+             "clip_median": float(np.median(per_clip[(k, n)]))}
             for (k, n), t in times.items()]  # fmt: skip
     base = next(r["median"] for r in rows if r["executor"] == "pool" and r["workers"] == counts[0])
     print(f"\nbatch of {len(clips)} GRID clips ({frames} frames), expression c = 1.3, "
           f"median of {args.repeats} runs; landmarks tracked once before: {tracking:.1f} s")  # fmt: skip
     print(
         f"{'executor':>10} {'workers':>7} {'median s':>9} {'fps':>7} {'speed-up':>9} "
-        f"{'vs pool':>8} {'CPU s':>7}"
+        f"{'vs pool':>8} {'CPU s':>7} {'parent':>7} {'clip s':>7}"
     )
     for r in rows:
         pool = next(p["median"] for p in rows if p["executor"] == "pool"
@@ -149,10 +160,13 @@ def run(args) -> dict:
         r["vs_pool"] = r["median"] / pool
         print(f"{r['executor']:>10} {r['workers']:>7} {r['median']:9.2f} "
               f"{frames / r['median']:7.1f} {r['speedup']:8.2f}x {r['vs_pool']:7.2f}x "
-              f"{r['cpu_median']:7.1f}")  # fmt: skip
+              f"{r['cpu_median']:7.1f} {r['parent_cpu_median']:7.2f} "
+              f"{r['clip_median']:7.2f}")  # fmt: skip
     print("targets: 2 workers >= 1.70x one; Dask time within 10% of the pool (vs pool <= 1.10x)")
     print(
-        f"CPU s: user + system time of the workers and this process per run; load now {load()}"
+        "CPU s: user + system time of the workers and this process per run, parent: of this "
+        "process alone; clip s: median seconds of one clip in its worker (load, landmarks, "
+        f"render, encode); load now {load()}"
         " (the kernel shares the CPU per session: on a busy machine more workers cannot "
         "get more of it)"
     )

@@ -3,11 +3,15 @@
 The clip is 4,800 frames (64 shots) cut from the shared GRID clips in turn, 360x288 at
 25 fps with their audio, encoded once and kept in ``~/.cache/tssw/bench``. Its landmarks
 are tracked once before timing (cached, like a rerun). "One piece" is
-:func:`tssw.pipeline.render` of the whole clip; "split" is :func:`tssw.batch.run_batch`
-with ``split`` on a warm process pool (cut detection and the join included). Then the two
-outputs are compared: frame count, every frame's timestamp, the audio packets, and at each
-join the change the render adds between neighbouring frames (output minus input mean
-absolute difference) against the same figure everywhere else (target: no larger).
+:func:`tssw.pipeline.render` of the whole clip in this process; "split" is
+:func:`tssw.batch.run_batch` with ``split`` on a warm process pool (the clip prepared once
+in the parent, the chunks, the join included). The two run in turn ``--repeats`` times;
+each run's times and the medians are printed, with the speed-up of the medians. The shot
+cuts come from the landmarks (the tracker's); the search a clip without them would need is
+timed apart. Then the two outputs are compared: frame count, every frame's timestamp, the
+audio packets, and at each join the change the render adds between neighbouring frames
+(output minus input mean absolute difference) against the same figure everywhere else
+(target: no larger). ``--profile`` then prints a cProfile of one chunk.
 """
 
 from __future__ import annotations
@@ -30,6 +34,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--frames", type=int, default=4800, help="clip length (4800)")
     parser.add_argument("--workers", type=int, default=2, help="pool workers (2)")
     parser.add_argument("--min-chunk", type=int, default=250, help="shortest chunk (250)")
+    parser.add_argument("--repeats", type=int, default=3, help="timed runs of each (3)")
+    parser.add_argument("--profile", action="store_true",
+                        help="then cProfile one chunk rendered in this process")  # fmt: skip
 
 
 def _shot_audio(path) -> np.ndarray:
@@ -127,11 +134,38 @@ def _compare(source, one, split, joins) -> dict:
     }  # fmt: skip
 
 
+def _profile_chunk(clip, look, piece, workdir, top: int = 18) -> None:
+    """cProfile of one chunk rendered in this process, as a worker renders it."""
+    import cProfile
+    import dataclasses
+    import pstats
+
+    from tssw import batch
+    from tssw.batch_split import _split
+
+    class _Serial:  # the executor interface _split needs (cut search, if any, here)
+        def map(self, fn, items):
+            return [fn(*a) for a in items]
+
+    job = batch.plan([str(clip)], workdir, look)[0]
+    plan = _split(job, 2, 1, None, _Serial())
+    sub = dataclasses.replace(job, frame_range=f"{piece[0]}:{piece[1]}", prepared=plan[4],
+                              output=str(Path(workdir) / "profiled.mp4"))  # fmt: skip
+    prof = cProfile.Profile()
+    prof.enable()
+    entry = batch.run_job(sub, overwrite=True)
+    prof.disable()
+    print(f"\ncProfile of chunk {piece} in one process ({entry['seconds']:.1f} s; the decode "
+          "and encode threads are not profiled, their waits show as lock acquires):")  # fmt: skip
+    pstats.Stats(prof).sort_stats("cumulative").print_stats(top)
+
+
 def run(args) -> dict:
     from tssw import batch, presets
     from tssw.bench.batch import cpu_seconds, load, worker_pids
-    from tssw.chunks import clip_cuts, plan_chunks
+    from tssw.chunks import _cache_path, clip_cuts, plan_chunks
     from tssw.pipeline import cache_dir, clip_landmarks, render
+    from tssw.video import open_video
 
     folder = cache_dir().parent / "bench"
     folder.mkdir(parents=True, exist_ok=True)
@@ -141,51 +175,61 @@ def run(args) -> dict:
         make_clip(clip, args.frames)
         print(f"made {clip} in {time.perf_counter() - t0:.1f} s", flush=True)
     t0 = time.perf_counter()
-    clip_landmarks(clip)
-    print(f"landmarks (cached after the first run): {time.perf_counter() - t0:.1f} s", flush=True)
-    from tssw.chunks import _cache_path
-    from tssw.video import open_video
-
+    seq = clip_landmarks(clip)
+    print(f"landmarks (cached after the first run): {time.perf_counter() - t0:.1f} s; "
+          f"{len(seq.cuts)} shot cuts in them; load {load()}", flush=True)  # fmt: skip
     with open_video(str(clip)) as r:
         cut_cache = _cache_path(clip, r.info)
     look = presets.from_dict({"format": "tssw-preset", "version": 1, "mode": "expression",
                               "params": {"c": 1.3}})  # fmt: skip
+    t_one, t_split, cpu_one, cpu_split, entries = [], [], [], [], []
     with tempfile.TemporaryDirectory(prefix="tssw-bench-chunks-") as tmp:
         one = Path(tmp) / "one.mp4"
-        t0, c0 = time.perf_counter(), cpu_seconds([os.getpid()])
-        render(clip, one, "expression", {"c": 1.3})
-        t_one = time.perf_counter() - t0
-        cpu_one = cpu_seconds([os.getpid()]) - c0
-        print(f"one piece: {t_one:.1f} s", flush=True)
         jobs = batch.plan([str(clip)], Path(tmp) / "split", look)
         with batch.LocalPool(args.workers) as pool:
             pool.start()
             pids = worker_pids(pool)
-            cut_cache.unlink(missing_ok=True)  # the timed split searches the cuts itself
-            t0, c0 = time.perf_counter(), cpu_seconds(pids)
-            report = batch.run_batch(jobs, Path(tmp) / "split", pool, split=args.workers,
-                                     min_chunk=args.min_chunk)  # fmt: skip
-            t_split = time.perf_counter() - t0
-            cpu_split = cpu_seconds(pids) - c0
+            # one piece and split interleaved, so a shared machine's load drifts over both
+            for rep in range(args.repeats):
+                t0, c0 = time.perf_counter(), cpu_seconds([os.getpid()])
+                render(clip, one, "expression", {"c": 1.3}, overwrite=True)
+                t_one.append(time.perf_counter() - t0)
+                cpu_one.append(cpu_seconds([os.getpid()]) - c0)
+                cut_cache.unlink(missing_ok=True)  # a search, if the landmarks had no cuts
+                t0, c0 = time.perf_counter(), cpu_seconds(pids)
+                report = batch.run_batch(jobs, Path(tmp) / "split", pool, split=args.workers,
+                                         min_chunk=args.min_chunk, overwrite=True)  # fmt: skip
+                t_split.append(time.perf_counter() - t0)
+                cpu_split.append(cpu_seconds(pids) - c0)
+                entry = report["clips"][0]
+                if entry["status"] != "done":
+                    raise RuntimeError(f"split render {entry['status']}: {entry['reason']}")
+                entries.append(entry)
+                print(f"  run {rep + 1}: one piece {t_one[-1]:.1f} s (CPU {cpu_one[-1]:.1f} s), "
+                      f"split {t_split[-1]:.1f} s (CPU {cpu_split[-1]:.1f} s: clip prepared "
+                      f"{entry['prepare_seconds']:.2f} s, chunks "
+                      + ", ".join(f"{x:.1f}" for x in entry["chunk_seconds"])
+                      + f" s, join {entry['join_seconds']:.2f} s): "
+                      f"{t_one[-1] / t_split[-1]:.2f}x; load {load()}", flush=True)  # fmt: skip
             cut_cache.unlink(missing_ok=True)
             t0 = time.perf_counter()
             cuts = clip_cuts(clip, args.workers, None, pool.map)
             t_cuts = time.perf_counter() - t0
-        pieces = plan_chunks(cuts, 0, args.frames, args.workers, args.min_chunk)
+        pieces = plan_chunks(seq.cuts or cuts, 0, args.frames, args.workers, args.min_chunk)
         joins = [s for s, _ in pieces[1:]]
-        entry = report["clips"][0]
-        if entry["status"] != "done":
-            raise RuntimeError(f"split render {entry['status']}: {entry['reason']}")
-        print(f"split on {args.workers} workers: {t_split:.1f} s (before the chunks "
-              f"{entry['prepare_seconds']:.1f} s, chunks "
-              + ", ".join(f"{x:.1f}" for x in entry["chunk_seconds"])
-              + f" s, join {entry['join_seconds']:.1f} s)", flush=True)  # fmt: skip
         cmp = _compare(clip, one, jobs[0].output, joins)
-    print(f"\n{args.frames}-frame clip, {len(cuts)} cuts found in {t_cuts:.1f} s on "
-          f"{args.workers} workers (part of the split time); chunks {pieces}")  # fmt: skip
-    print(f"one piece {t_one:.1f} s, split {t_split:.1f} s on {args.workers} workers: "
-          f"speed-up {t_one / t_split:.2f}x (target >= 1.60x); CPU {cpu_one:.1f} s vs "
-          f"{cpu_split:.1f} s; load {load()}")  # fmt: skip
+        if args.profile:
+            _profile_chunk(clip, look, pieces[-1], Path(tmp) / "profile")
+    m_one, m_split = float(np.median(t_one)), float(np.median(t_split))
+    print(f"\n{args.frames}-frame clip, chunks {pieces}; shot cuts from the "
+          f"{entries[-1]['cuts_from']} ({entries[-1]['cuts']} cuts); a search of the clip "
+          f"(landmarks without cuts) finds {len(cuts)} in {t_cuts:.1f} s on {args.workers} "
+          f"workers, not part of the split time here")  # fmt: skip
+    print(f"median of {args.repeats} runs: one piece {m_one:.1f} s, split {m_split:.1f} s "
+          f"on {args.workers} workers: speed-up {m_one / m_split:.2f}x (target >= 1.60x; "
+          f"per run " + ", ".join(f"{a / b:.2f}x" for a, b in zip(t_one, t_split, strict=True))
+          + f"); CPU {np.median(cpu_one):.1f} s vs {np.median(cpu_split):.1f} s; "
+          f"load {load()}")  # fmt: skip
     print(f"frames {cmp['frames_one']} vs {cmp['frames_split']}; timestamps equal: "
           f"{cmp['timestamps_equal']}; audio packets equal: {cmp['audio_equal']}")  # fmt: skip
     print("added neighbour change (grey levels) at the joins: "
@@ -193,6 +237,6 @@ def run(args) -> dict:
           + f"; elsewhere median {cmp['added_elsewhere_median']:.3f}, "
           f"max {cmp['added_elsewhere_max']:.3f} (target: joins <= max elsewhere)")  # fmt: skip
     return {"frames": args.frames, "cuts": cuts, "chunks": pieces, "seconds_one": t_one,
-            "seconds_split": t_split, "seconds_cuts": t_cuts, "speedup": t_one / t_split,
-            "cpu_one": cpu_one, "cpu_split": cpu_split, "split_entry": entry,
-            **cmp}  # fmt: skip
+            "seconds_split": t_split, "median_one": m_one, "median_split": m_split,
+            "seconds_cuts": t_cuts, "speedup": m_one / m_split, "cpu_one": cpu_one,
+            "cpu_split": cpu_split, "split_entries": entries, **cmp}  # fmt: skip
