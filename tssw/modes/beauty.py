@@ -150,7 +150,7 @@ class BeautyMode(GeometricMode):
     def prepare(self, clip: Clip) -> None:
         super().prepare(clip)
         self.shape_edit.prepare(clip)
-        self.guard.reset(clip)
+        self.guard.reset(clip, self.edit)
         self.neutral = check_neutral(clip, self.params.neutral)
         self.neutral68 = clip.points[self.neutral].astype(np.float64)
         norm = beauty_set.normalize(self.neutral68)
@@ -159,14 +159,20 @@ class BeautyMode(GeometricMode):
         self.delta_norm = self.model.beautify(norm) - norm
         self.delta_neutral = pose.apply_linear(pose.invert(to_norm), self.delta_norm)
 
-    def targets(self, t: int, Q: np.ndarray) -> np.ndarray:
+    def edit(self, t: int, Q: np.ndarray) -> np.ndarray:
+        """The unguarded targets of frame ``t`` (rows of ``Q``)."""
         P = np.array(Q, dtype=np.float64)
         if not np.isfinite(Q[:68]).all():
             return P
         if self.params.strength > 0.0:
             to_frame = pose.fit_similarity(self.neutral68[pose.STABLE68], Q[pose.STABLE68])
             P[:68] += self.params.strength * pose.apply_linear(to_frame, self.delta_neutral)
-        return self.guard.limit(t, Q, self.shape_edit.apply(t, P))
+        return self.shape_edit.apply(t, P)
+
+    def targets(self, t: int, Q: np.ndarray) -> np.ndarray:
+        if not np.isfinite(Q[:68]).all():
+            return np.array(Q, dtype=np.float64)
+        return self.guard.limit(t, Q, self.edit(t, Q))
 
     def report(self) -> dict:
         return self.guard.report()

@@ -78,16 +78,21 @@ class ExpressionMode(GeometricMode):
 
     def prepare(self, clip: Clip) -> None:
         super().prepare(clip)
-        self.guard.reset(clip)
+        self.guard.reset(clip, self.edit)
         self.neutral = check_neutral(clip, self.params.neutral)
         self.neutral68 = clip.points[self.neutral].astype(np.float64)
 
-    def targets(self, t: int, Q: np.ndarray) -> np.ndarray:
+    def edit(self, t: int, Q: np.ndarray) -> np.ndarray:
+        """The unguarded targets of frame ``t`` (rows of ``Q``)."""
         P = np.array(Q, dtype=np.float64)
         if np.isfinite(Q[:68]).all():
             P[:68] = scale_expression(Q[:68], self.neutral68, self.params.c)
-            P = self.guard.limit(t, Q, P)
         return P
+
+    def targets(self, t: int, Q: np.ndarray) -> np.ndarray:
+        if not np.isfinite(Q[:68]).all():
+            return np.array(Q, dtype=np.float64)
+        return self.guard.limit(t, Q, self.edit(t, Q))
 
     def report(self) -> dict:
         """What the fold guard did (:mod:`tssw.modes.guard`)."""

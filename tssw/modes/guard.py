@@ -18,6 +18,13 @@ modes the frame's own landmarks ``Q``) and ``f = 0`` on the ring around the face
    determinant above ``DENSE_MIN`` (a margin over the 0.2 the modes promise, because the
    temporal TSSW field is close to but not exactly MBA's).
 
+For the geometric modes the scale is also *temporally coherent*: the guard computes every
+frame's own limit ``s_t`` (above) and applies its erosion over ``+-r`` frames followed by a
+mean over ``+-r`` (``r`` = :data:`COHERENT_S` seconds), which is never above any frame's own
+limit and changes smoothly. A per-frame decision flipped with the detector's noise: on a
+photo animated with known motion it limited a beauty edit in 58-83 of 120 frames by
+39-100% (the true points: a constant 92%), so the edit's strength flickered.
+
 ``report()`` says how many frames were limited, by how much, and the smallest determinant
 seen, for the render stats. Arrays are ``(K, 2)`` float64 ``(x, y)`` pixels of the mode's
 ``(68 + F)`` rows; only the rows the warper gets (:func:`tssw.modes.base.warp_rows`) are
@@ -48,6 +55,8 @@ LOCAL_STEPS = 4
 #: land). The eyelids are not among them: a template's eye more open than the frame's is the
 #: commonest fold, and the eye itself is never transferred.
 FIXED_ROWS = np.arange(17, 27).tolist() + [36, 39, 42, 45] + np.arange(48, 68).tolist()
+#: Rows of the inner lips (68-point layout), left out of the clip's fixed triangulation.
+INNER_LIPS = list(range(60, 68))
 #: Lattice level of the field check (the warper's default).
 LEVEL = 6
 # Fast path: where the displacement's piecewise-linear gradient over the (well-shaped)
@@ -55,6 +64,8 @@ LEVEL = 6
 # determinant stays far above DENSE_MIN ((1 - 0.2)^2 = 0.64 for the PL map), so the dense
 # check is skipped. Gentle edits (most frames) then cost a triangulation, not an MBA.
 FAST_GRADIENT = 0.2
+#: Half-width in seconds of the geometric modes' temporal erosion and mean of the scale.
+COHERENT_S = 0.25
 
 
 def _tri_areas(pts: np.ndarray, tri: np.ndarray) -> np.ndarray:
@@ -63,25 +74,44 @@ def _tri_areas(pts: np.ndarray, tri: np.ndarray) -> np.ndarray:
     return e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
 
 
-def triangle_limit(S: np.ndarray, P: np.ndarray, ring: np.ndarray, lo: float = TRI_MIN) -> float:
+def _triangles(src: np.ndarray, n_points: int, fixed: np.ndarray | None) -> np.ndarray:
+    """Checked triangles (M, 3) of ``src`` = the ``n_points`` points then the ring.
+
+    ``fixed`` (None: per-frame Delaunay with slivers left out) is a clip's own
+    triangulation of the points (:meth:`FoldGuard.reset`): the same triangles in every
+    frame, so the check is continuous in the points. The triangles that touch the ring are
+    still the frame's Delaunay ones; a fixed triangle degenerate in this very frame
+    (quality below ``SLIVER / 3``) is skipped, its area ratio meaning nothing.
+    """
+    tri = Delaunay(src).simplices
+    if fixed is not None:
+        tri = np.vstack([fixed, tri[(tri >= n_points).any(axis=1)]])
+    a0 = _tri_areas(src, tri)
+    edges2 = sum(((src[tri[:, i]] - src[tri[:, (i + 1) % 3]]) ** 2).sum(1) for i in range(3))
+    quality = 2 * np.sqrt(3) * np.abs(a0) / np.maximum(edges2, 1e-12)
+    keep = (quality > (SLIVER if fixed is None else SLIVER / 3)) & (np.abs(a0) > 1e-9)
+    return tri[keep]
+
+
+def triangle_limit(
+    S: np.ndarray, P: np.ndarray, ring: np.ndarray, lo: float = TRI_MIN, tri=None
+) -> float:
     """Largest ``s`` in [0, 1] keeping every triangle's area ratio in ``[lo, 1/lo]``.
 
     Parameters
     ----------
     S, P : (K, 2) finite source points and targets.
     ring : (R, 2) fixed points (zero displacement) around the face.
+    tri : (M, 3) int rows of ``S``, or None: the triangles checked (see :func:`_triangles`).
     """
     src = np.vstack([S, ring])
     d = np.vstack([P - S, np.zeros_like(ring)])
     if not np.abs(d).max() > 0:
         return 1.0
-    tri = Delaunay(src).simplices
-    a0 = _tri_areas(src, tri)
     # Slivers (e.g. a closed mouth's inner lips) flip under any motion without the smooth
     # field folding: only well-shaped triangles are checked.
-    edges2 = sum(((src[tri[:, i]] - src[tri[:, (i + 1) % 3]]) ** 2).sum(1) for i in range(3))
-    keep = 2 * np.sqrt(3) * np.abs(a0) > SLIVER * edges2
-    tri, a0 = tri[keep], a0[keep]
+    tri = _triangles(src, len(S), tri)
+    a0 = _tri_areas(src, tri)
     p0, p1, p2 = (src[tri[:, i]] for i in range(3))
     f0, f1, f2 = (d[tri[:, i]] for i in range(3))
     e1, e2, g1, g2 = p1 - p0, p2 - p0, f1 - f0, f2 - f0
@@ -109,22 +139,54 @@ def triangle_limit(S: np.ndarray, P: np.ndarray, ring: np.ndarray, lo: float = T
     return best
 
 
-def max_gradient(S: np.ndarray, P: np.ndarray, ring: np.ndarray) -> float:
+def max_gradient(S: np.ndarray, P: np.ndarray, ring: np.ndarray, tri=None) -> float:
     """Largest spectral norm of the piecewise-linear gradient of ``P - S`` over the
-    well-shaped Delaunay triangles of ``S`` and the fixed ``ring`` (zero displacement)."""
+    checked triangles (:func:`_triangles`) of ``S`` and the fixed ``ring`` (zero
+    displacement)."""
     src = np.vstack([S, ring])
     d = np.vstack([P - S, np.zeros_like(ring)])
-    tri = Delaunay(src).simplices
-    a0 = _tri_areas(src, tri)
-    edges2 = sum(((src[tri[:, i]] - src[tri[:, (i + 1) % 3]]) ** 2).sum(1) for i in range(3))
-    keep = (2 * np.sqrt(3) * np.abs(a0) > SLIVER * edges2) & (np.abs(a0) > 1e-9)
-    if not keep.any():
+    tri = _triangles(src, len(S), tri)
+    if not len(tri):
         return np.inf
-    tri = tri[keep]
     E = np.stack([src[tri[:, 1]] - src[tri[:, 0]], src[tri[:, 2]] - src[tri[:, 0]]], -1)
     F = np.stack([d[tri[:, 1]] - d[tri[:, 0]], d[tri[:, 2]] - d[tri[:, 0]]], -1)
     G = F @ np.linalg.inv(E)  # (n, 2, 2): d(displacement)/d(position) per triangle
     return float(np.linalg.norm(G, ord=2, axis=(1, 2)).max())
+
+
+def clip_triangles(clip, rows: np.ndarray) -> np.ndarray | None:
+    """One triangulation (M, 3) of the clip's points ``rows`` (indices into those rows).
+
+    Delaunay of the clip's median face (every face frame's points taken to the first's
+    by the similarity of the stable points, at most 200 frames sampled), slivers left
+    out. None when the clip has no face.
+    """
+    from tssw.modes import pose
+
+    face = np.flatnonzero(clip.has_face())
+    if not len(face):
+        return None
+    pick = face[np.linspace(0, len(face) - 1, min(len(face), 200)).round().astype(int)]
+    ref = clip.control_points(int(pick[0]))
+    shapes = []
+    for u in pick:
+        Q = clip.control_points(int(u))
+        if np.isfinite(Q[rows]).all():
+            A = pose.fit_similarity(Q[pose.STABLE68], ref[pose.STABLE68])
+            shapes.append(pose.apply(A, Q[rows]))
+    if not shapes:
+        return None
+    med = np.median(np.stack(shapes), axis=0)
+    tri = Delaunay(med).simplices
+    a0 = _tri_areas(med, tri)
+    edges2 = sum(((med[tri[:, i]] - med[tri[:, (i + 1) % 3]]) ** 2).sum(1) for i in range(3))
+    keep = 2 * np.sqrt(3) * np.abs(a0) > SLIVER * edges2
+    # The inner lips of a closed mouth are one line pressed together: their crossing is
+    # invisible and the field's own check still holds there. On a photo animated with
+    # known motion such a triangle limited a beauty edit to 76% median (the true points,
+    # whose mouth triangulates otherwise: 92%).
+    inner = np.isin(np.asarray(rows), INNER_LIPS)
+    return tri[keep & ~inner[tri].all(axis=1)]
 
 
 def _cells(coord: np.ndarray, spacing: float, nodes: int):
@@ -250,8 +312,10 @@ def jacobian_det(field: np.ndarray) -> np.ndarray:
 class FoldGuard:
     """Per-frame limiter of a mode's targets, with a report of what it did.
 
-    Call ``reset(clip)`` in the mode's ``prepare`` and ``limit(t, S, P)`` in its
-    ``targets``; frames are cached, so the editor's repeated calls cost nothing.
+    Call ``reset(clip, edit)`` in the mode's ``prepare`` and ``limit(t, S, P)`` in its
+    ``targets``; frames are cached, so the editor's repeated calls cost nothing. ``edit``
+    (geometric modes) is the mode's unguarded ``(t, Q) -> P``: with it the guard can look
+    at the neighbouring frames and make its scale temporally coherent.
     """
 
     def __init__(self, tri_min: float = TRI_MIN, dense_min: float = DENSE_MIN, face_only=False):
@@ -260,16 +324,34 @@ class FoldGuard:
         # there only the field inside the targets' hull is checked, and no triangle check.
         self.face_only = bool(face_only)
         self.size = None
+        self.clip = self.edit = None
         self.scales: dict[int, tuple[float, float]] = {}
+        self.raw: dict[int, tuple[float, float]] = {}
         self._weights: dict[int, np.ndarray] = {}
 
-    def reset(self, clip) -> None:
+    def reset(self, clip, edit=None) -> None:
+        """Start on ``clip``; ``edit(t, Q) -> P`` enables the temporally coherent scale."""
         self.size = clip.size
-        self.scales = {}
-        self._weights = {}
+        self.scales, self.raw, self._weights = {}, {}, {}
+        self.clip, self.edit = (clip, edit) if edit is not None and not self.face_only else (
+            None, None)  # fmt: skip
+        self._tri = None
+        if self.clip is not None:
+            from tssw.modes.base import warp_rows
 
-    def scale(self, S: np.ndarray, P: np.ndarray) -> tuple[float, float]:
-        """(s, estimated minimum determinant) for finite (K, 2) ``S`` and ``P``."""
+            self.radius = max(1, int(round(COHERENT_S * float(clip.fps))))
+            self._has = clip.has_face()
+            n = clip.points.shape[1] + (0 if clip.forehead is None else clip.forehead.shape[1])
+            self._tri = clip_triangles(clip, warp_rows(n))
+
+    def _scale_rows(self, S, P, ok):
+        """The frame's own limit on its finite rows (the clip's triangles when all are)."""
+        tri = self._tri if ok.all() else None
+        return self.scale(S[ok], P[ok], tri)
+
+    def scale(self, S: np.ndarray, P: np.ndarray, tri=None) -> tuple[float, float]:
+        """(s, estimated minimum determinant) for finite (K, 2) ``S`` and ``P``; ``tri``:
+        the triangles checked (:func:`triangle_limit`)."""
         if not np.abs(P - S).max() > 1e-3:
             return 1.0, 1.0
         H, W = self.size
@@ -280,10 +362,10 @@ class FoldGuard:
         s = 1.0
         if not self.face_only:
             ring = face_region(np.vstack([S, P]), H, W, LEVEL).ring
-            g = max_gradient(S, P, ring)
+            g = max_gradient(S, P, ring, tri)
             if g < FAST_GRADIENT:
                 return 1.0, (1.0 - g) ** 2
-            s = triangle_limit(S, P, ring, self.tri_min)
+            s = triangle_limit(S, P, ring, self.tri_min, tri)
         det = field_min_det(S, S + s * (P - S), self.size, within=within)
         # det(s) = 1 + s tr(grad f) + s^2 det(grad f) is close to linear in s: secant steps
         # from (0, 1) aim a little above the bound, then halve if that still fails.
@@ -354,12 +436,46 @@ class FoldGuard:
                 self.scales[t] = (float(w.min()), det)
             w = self._weights[t][:, None]
             return np.where(np.isfinite(A), A + w * (P - A), P)
+        if t not in self.raw:
+            self.raw[t] = self._scale_rows(S[rows], P[rows], ok)
         if t not in self.scales:
-            self.scales[t] = self.scale(S[rows][ok], P[rows][ok])
+            self.scales[t] = (self.coherent(t), self.raw[t][1]) if self.clip else self.raw[t]
         s = self.scales[t][0]
         if s >= 1.0:
             return P
         return np.where(np.isfinite(S), S + s * (P - S), P)
+
+    def _raw(self, u: int) -> float:
+        """Frame ``u``'s own limit (cached), from the clip's points and the mode's edit."""
+        if u not in self.raw:
+            from tssw.modes.base import warp_rows
+
+            S = self.clip.control_points(u)
+            P = np.asarray(self.edit(u, S), dtype=np.float64)
+            rows = warp_rows(len(P))
+            ok = np.isfinite(S[rows]).all(1) & np.isfinite(P[rows]).all(1)
+            done = ok.sum() >= 3
+            self.raw[u] = self._scale_rows(S[rows], P[rows], ok) if done else (1.0, 1.0)
+        return self.raw[u][0]
+
+    def coherent(self, t: int) -> float:
+        """Frame ``t``'s applied scale: the mean over ``+-r`` of the erosion over ``+-r``.
+
+        Every frame ``u`` of the mean has ``t`` inside its erosion window, so the result is
+        at most ``t``'s own limit (monotone in ``s``: the triangle bound is the first root
+        and the field's determinant moves towards 1 as ``s`` shrinks). Frames without a face
+        take no part.
+        """
+        r, n = self.radius, len(self._has)
+
+        def frames(a, b):
+            return [u for u in range(max(a, 0), min(b, n - 1) + 1) if self._has[u]]
+
+        around = frames(t - r, t + r)
+        if t not in around:
+            return self.raw[t][0]
+        eroded = [min(self._raw(v) for v in frames(u - r, u + r)) for u in around]
+        return min(float(np.mean(eroded)), self.raw[t][0])
 
     def report(self) -> dict:
         """What the guard did over the frames seen so far (JSON-friendly)."""

@@ -200,11 +200,10 @@ class ShapeMode(GeometricMode):
     def prepare(self, clip: Clip) -> None:
         super().prepare(clip)
         self.edit.prepare(clip)
-        self.guard.reset(clip)
+        self.guard.reset(clip, self.edit.apply)
 
     def targets(self, t: int, Q: np.ndarray) -> np.ndarray:
-        P = self.edit.apply(t, Q)
-        return self.guard.limit(t, Q, P)
+        return self.guard.limit(t, Q, self.edit.apply(t, Q))
 
     def report(self) -> dict:
         return self.guard.report()

@@ -102,8 +102,33 @@ def prepare_track(seq, fps: float, *, smooth: bool = True,
     # a point the smoother could not support anywhere in its run keeps the detector's value
     hole = ~np.isfinite(out) & np.isfinite(points)
     out[hole] = points[hole]
-    f = _follow(fh, points, out) if has_fh else None
+    f = _forehead(seq, fh, points, out) if has_fh else None
     return PreparedTrack(out, f, plan.weight, plan, plan.report(has))
+
+
+def _forehead(seq, forehead, raw68, smooth68):
+    """Forehead points for the smoothed track.
+
+    The forehead rows are never detected: they are placed on anchor frames (by hand or from
+    the pose) and carried by the head's similarity (:mod:`tssw.landmarks.forehead`). With
+    the anchors known they are carried again, from the same anchor points, by the smoothed
+    track's similarity; an anchor keeps its points exactly. Without anchors
+    (:func:`_follow`) the given rows are moved from the raw head to the smoothed one, which
+    lets the raw pose's noise in.
+    """
+    from tssw.landmarks.forehead import propagate_forehead
+
+    ok = np.isfinite(smooth68).all(axis=(1, 2))
+    anchors = {int(k): forehead[int(k)] for k in getattr(seq, "forehead_anchors", None) or []
+               if 0 <= int(k) < len(ok) and ok[int(k)] and np.isfinite(forehead[int(k)]).all()}  # fmt: skip
+    if not anchors:
+        return _follow(forehead, raw68, smooth68)
+    out = propagate_forehead(np.where(ok[:, None, None], smooth68, np.nan), anchors, smooth=0.0)
+    # frames before the first usable anchor, or owned by a dropped one, keep the given rows
+    miss = ~np.isfinite(out).all(axis=(1, 2)) & ok
+    if miss.any():
+        out[miss] = _follow(forehead, raw68, smooth68)[miss]
+    return out
 
 
 def _follow(forehead, raw68, smooth68):
