@@ -204,21 +204,33 @@ def _decoded(path):
 
 
 def test_split_at_cuts_joins_without_seam(tmp_path):
+    import dataclasses
+
     import numpy as np
 
     from tssw.chunks import find_cuts
-    from tssw.pipeline import render
+    from tssw.landmarks.io import save_json
+    from tssw.pipeline import clip_landmarks, render
 
     clip = _shots_clip(tmp_path / "shots.mp4")
     assert find_cuts(clip, 0, 120) == [30, 60, 90]
     render(clip, tmp_path / "one.mp4", "expression", {"c": 1.5})
     jobs = batch.plan([str(clip)], tmp_path / "out", _preset(params={"c": 1.5}))
+    seq = clip_landmarks(clip)
+    seq.cuts = []  # a landmarks file without the tracker's cuts: the clip is searched
+    save_json(seq, str(tmp_path / "no-cuts.json"))
+    searched = dataclasses.replace(jobs[0], landmarks=str(tmp_path / "no-cuts.json"),
+                                   output=str(tmp_path / "out2" / "searched.mp4"))  # fmt: skip
     with batch.LocalPool(2) as pool:
         rep = batch.run_batch(jobs, tmp_path / "out", pool, split=2, min_chunk=25)
+        rep2 = batch.run_batch([searched], tmp_path / "out2", pool, split=2, min_chunk=25)
     entry = rep["clips"][0]
     assert entry["status"] == "done" and entry["chunks"] == 2 and entry["frames"] == 120
     # the tracker's cuts (in the landmarks) are used, with no second search of the clip
     assert (entry["cuts"], entry["cuts_from"]) == (3, "landmarks")
+    e2 = rep2["clips"][0]
+    assert (e2["status"], e2["frames"], e2["cuts"], e2["cuts_from"]) == ("done", 120, 3, "search")
+    assert sorted(os.listdir(tmp_path / "out2")) == ["batch-report.json", "searched.mp4"]
     assert sorted(os.listdir(tmp_path / "out")) == ["batch-report.json", "shots_expression.mp4"]
     ts1, one, audio1 = _decoded(tmp_path / "one.mp4")
     ts2, joined, audio2 = _decoded(jobs[0].output)

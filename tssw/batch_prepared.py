@@ -30,12 +30,9 @@ from tssw.modes import Clip
 
 def save(path, video_path, clip: Clip, report: dict, found: np.ndarray) -> str:
     """Write the prepared track of ``video_path`` to ``path`` (an ``.npz``, atomically)."""
-    from tssw.video.probe import build_index, file_identity
-
-    index = build_index(str(video_path))  # cached in this process: the parent opened it
-    ident = file_identity(str(video_path))
+    ident, index = known_index(video_path)  # cached in this process: the parent opened it
     meta = {"report": report, "size": list(clip.size), "fps": float(clip.fps),
-            "identity": [ident[0], int(ident[1]), int(ident[2])],
+            "identity": ident,
             "time_base": [index.time_base.numerator, index.time_base.denominator],
             "rotation": int(index.rotation), "seekable": bool(index.seekable)}  # fmt: skip
     arrays = {"points": np.asarray(clip.points, np.float64), "found": np.asarray(found, bool),
@@ -60,7 +57,7 @@ def save(path, video_path, clip: Clip, report: dict, found: np.ndarray) -> str:
 def load(path, video_path) -> tuple[Clip, dict, np.ndarray]:
     """``(clip, report, found)`` from :func:`save`'s file; seeds ``video_path``'s frame index."""
     # (tssw.video.probe the module: ``tssw.video.probe`` the attribute is the function)
-    from tssw.video.probe import _CACHE_LOCK, _INDEX_CACHE, FrameIndex, file_identity
+    from tssw.video.probe import FrameIndex
 
     with np.load(str(path), allow_pickle=False) as z:
         meta = json.loads(bytes(z["meta"]).decode())
@@ -70,8 +67,26 @@ def load(path, video_path) -> tuple[Clip, dict, np.ndarray]:
         found = z["found"]
         index = FrameIndex(z["pts"], z["keyframe"], Fraction(*meta["time_base"]),
                                  int(meta["rotation"]), bool(meta["seekable"]))  # fmt: skip
-    key = file_identity(str(video_path))
-    if list(key) == meta["identity"]:
-        with _CACHE_LOCK:  # the same file the parent indexed: no second decode
-            _INDEX_CACHE.setdefault(key, index)
+    seed_index(video_path, meta["identity"], index)
     return clip, meta["report"], found
+
+
+def known_index(video_path) -> tuple:
+    """``(identity, FrameIndex)`` of ``video_path`` for :func:`seed_index` elsewhere."""
+    from tssw.video.probe import build_index, file_identity
+
+    ident = file_identity(str(video_path))
+    return [ident[0], int(ident[1]), int(ident[2])], build_index(str(video_path))
+
+
+def seed_index(video_path, identity, index) -> bool:
+    """Use ``index`` (made by another process) for ``video_path`` when the file still has
+    ``identity`` (path, size, modification time): no second decode of the whole stream."""
+    from tssw.video.probe import _CACHE_LOCK, _INDEX_CACHE, file_identity
+
+    key = file_identity(str(video_path))
+    if list(key) != list(identity):
+        return False
+    with _CACHE_LOCK:
+        _INDEX_CACHE.setdefault(key, index)
+    return True

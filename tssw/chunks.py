@@ -50,9 +50,19 @@ def histogram_cuts(frames, threshold: float = CUT_DISTANCE) -> list[int]:
     return cuts
 
 
-def find_cuts(path, a: int, b: int, cancel=None) -> list[int]:
-    """Frame indices ``a < t < b`` of ``path`` where a new shot starts."""
+def find_cuts(path, a: int, b: int, cancel=None, index=None) -> list[int]:
+    """Frame indices ``a < t < b`` of ``path`` where a new shot starts.
+
+    ``index``: ``(identity, FrameIndex)`` of the file from the calling process
+    (:func:`tssw.batch_prepared.known_index`), so a worker does not decode the whole
+    stream to index it before decoding its stretch.
+    """
     from tssw.video import open_video
+
+    if index is not None:
+        from tssw.batch_prepared import seed_index
+
+        seed_index(path, *index)
 
     try:
         from tssw.temporal.shots import detect_cuts
@@ -96,10 +106,14 @@ def clip_cuts(path, segments=None, cancel=None, run=None) -> list[int]:
         pass  # not cached yet (or damaged): search
     k = max(1, min(int(segments or 1), n // 100 or 1))
     edges = [round(n * i / k) for i in range(k + 1)]
-    items = [(str(path), max(0, s - 1), e) for s, e in zip(edges[:-1], edges[1:], strict=True)]
     if run is None or k == 1:
-        found = [find_cuts(*item, cancel=cancel) for item in items]
+        found = [find_cuts(str(path), 0, n, cancel=cancel)]
     else:
+        from tssw.batch_prepared import known_index
+
+        index = known_index(path)  # indexed here by open_video above
+        items = [(str(path), max(0, s - 1), e, None, index)
+                 for s, e in zip(edges[:-1], edges[1:], strict=True)]  # fmt: skip
         found = run(find_cuts, items)
     cuts = sorted({c for part in found for c in part})
     try:
