@@ -1,12 +1,14 @@
 """Batch speed: 8 shared GRID clips, expression preset, 1 vs 2 workers, process pool vs Dask.
 
-Each executor is started and runs the batch once untimed (workers warm) before it is timed,
-the settings interleaved run by run; the clips' landmarks are
+Each executor is started and runs the batch once untimed (workers warm) before it is timed;
+the process pool's settings run first, interleaved run by run, then the Dask LocalCluster's
+(so no idle cluster takes CPU from the pool's runs); the clips' landmarks are
 tracked once beforehand (cached, as a batch rerun finds them) and that time is printed
 apart. A run is the wall time of :func:`tssw.batch.run_batch` over all clips with
 ``overwrite``; the table gives the median of ``--repeats`` runs, the speed-up over one
 pool worker, and the Dask LocalCluster against the pool with the same number of workers
-(target: 2 workers >= 1.7x one, Dask within 10% of the pool).
+(target: 2 workers >= 1.7x one, Dask within 10% of the pool); each run prints its seconds,
+CPU (the parent's apart) and every clip's seconds in its worker.
 """
 
 from __future__ import annotations
@@ -87,9 +89,31 @@ def _executor(kind: str, n: int):
         yield DaskExecutor(client)
 
 
+def _timed(s, ex, jobs, tmp, rep, pids, times, cpu, parent, per_clip) -> None:
+    """One batch on executor ``ex`` (setting ``s``); recorded unless ``rep`` < 0."""
+    from tssw.batch import run_batch
+
+    t0, c0 = time.perf_counter(), cpu_seconds(pids)
+    p0 = cpu_seconds([os.getpid()])
+    report = run_batch(jobs, tmp, ex, overwrite=True)
+    bad = [c for c in report["clips"] if c["status"] != "done"]
+    if bad:
+        raise RuntimeError(f"{bad[0]['input']}: {bad[0]['status']}: {bad[0]['reason']}")
+    if rep < 0:
+        return
+    times[s].append(time.perf_counter() - t0)
+    cpu[s].append(cpu_seconds(pids) - c0)
+    parent[s].append(cpu_seconds([os.getpid()]) - p0)
+    clip_s = [c["seconds"] for c in report["clips"]]
+    per_clip[s].append(clip_s)
+    print(f"  run {rep + 1} {s[0]} x{s[1]}: {times[s][-1]:.2f} s, CPU {cpu[s][-1]:.1f} s "
+          f"(parent {parent[s][-1]:.2f} s); per clip " + " ".join(f"{x:.2f}" for x in clip_s)
+          + f" s (sum {sum(clip_s):.1f}); load {load()}", flush=True)  # fmt: skip
+
+
 def run(args) -> dict:
     from tssw import presets
-    from tssw.batch import plan, run_batch
+    from tssw.batch import plan
     from tssw.pipeline import clip_landmarks
 
     clips = sorted(GRID.glob("*.mpg"))[: args.clips]
@@ -116,30 +140,21 @@ def run(args) -> dict:
     cpu: dict = {s: [] for s in settings}
     parent: dict = {s: [] for s in settings}  # CPU of this process (the batch's parent)
     per_clip: dict = {s: [] for s in settings}  # seconds of each clip in its worker
-    with tempfile.TemporaryDirectory(prefix="tssw-bench-batch-") as tmp, ExitStack() as stack:
+    kinds = ["pool"] + ([] if args.no_dask else ["dask"])
+    with tempfile.TemporaryDirectory(prefix="tssw-bench-batch-") as tmp:
         jobs = plan([str(c) for c in clips], tmp, look)
-        executors = {s: stack.enter_context(_executor(*s)) for s in settings}
-        pids = {s: worker_pids(ex) for s, ex in executors.items()}
-        # settings interleaved, so the load of a shared machine drifts across all of them
-        for rep in range(-1, args.repeats):  # run -1: untimed warm-up of every executor
-            for s, ex in executors.items():
-                t0, c0 = time.perf_counter(), cpu_seconds(pids[s])
-                p0 = cpu_seconds([os.getpid()])
-                report = run_batch(jobs, tmp, ex, overwrite=True)
-                if rep >= 0:
-                    times[s].append(time.perf_counter() - t0)
-                    cpu[s].append(cpu_seconds(pids[s]) - c0)
-                    parent[s].append(cpu_seconds([os.getpid()]) - p0)
-                    per_clip[s].append([c["seconds"] for c in report["clips"]])
-                bad = [c for c in report["clips"] if c["status"] != "done"]
-                if bad:
-                    raise RuntimeError(f"{bad[0]['input']}: {bad[0]['status']}: {bad[0]['reason']}")
-                if rep >= 0:
-                    clip_s = per_clip[s][-1]
-                    print(f"  run {rep + 1} {s[0]} x{s[1]}: {times[s][-1]:.2f} s, "
-                          f"CPU {cpu[s][-1]:.1f} s (parent {parent[s][-1]:.2f} s); per clip "
-                          + " ".join(f"{x:.2f}" for x in clip_s)
-                          + f" s (sum {sum(clip_s):.1f}); load {load()}", flush=True)  # fmt: skip
+        # One kind at a time: an idle LocalCluster (its scheduler in this process, its
+        # workers' heartbeats) took about 1 s of CPU per pool run here, on 2 cores. Within a
+        # kind the worker counts are interleaved run by run, so a shared machine's load
+        # drifts across them alike.
+        for kind in kinds:
+            with ExitStack() as stack:
+                executors = {s: stack.enter_context(_executor(*s))
+                             for s in settings if s[0] == kind}  # fmt: skip
+                pids = {s: worker_pids(ex) for s, ex in executors.items()}
+                for rep in range(-1, args.repeats):  # run -1: untimed warm-up of each
+                    for s, ex in executors.items():
+                        _timed(s, ex, jobs, tmp, rep, pids[s], times, cpu, parent, per_clip)
     rows = [{"executor": k, "workers": n, "seconds": t, "median": float(np.median(t)),
              "cpu_median": float(np.median(cpu[(k, n)])),
              "parent_cpu_median": float(np.median(parent[(k, n)])),

@@ -228,8 +228,9 @@ def run(args) -> dict:
     print(f"median of {args.repeats} runs: one piece {m_one:.1f} s, split {m_split:.1f} s "
           f"on {args.workers} workers: speed-up {m_one / m_split:.2f}x (target >= 1.60x; "
           f"per run " + ", ".join(f"{a / b:.2f}x" for a, b in zip(t_one, t_split, strict=True))
-          + f"); CPU {np.median(cpu_one):.1f} s vs {np.median(cpu_split):.1f} s; "
-          f"load {load()}")  # fmt: skip
+          + f"); CPU {np.median(cpu_one):.1f} s vs {np.median(cpu_split):.1f} s, i.e. "
+          f"{np.median(cpu_one) / m_one:.2f} vs {np.median(cpu_split) / m_split:.2f} cores "
+          f"used; load {load()}")  # fmt: skip
     print(f"frames {cmp['frames_one']} vs {cmp['frames_split']}; timestamps equal: "
           f"{cmp['timestamps_equal']}; audio packets equal: {cmp['audio_equal']}")  # fmt: skip
     print("added neighbour change (grey levels) at the joins: "
