@@ -62,6 +62,17 @@ def test_a_chunk_renders_its_range_as_the_whole_render_does(tmp_path):
     a, b = _frames(tmp_path / "one.mp4"), _frames(tmp_path / "two.mp4")
     assert len(a) == len(b) == 30 and one["faces"] > 0
     assert all(pa == pb and np.array_equal(fa, fb) for (pa, fa), (pb, fb) in zip(a, b, strict=True))
+    # a chunk's video alone (the join carries the source's audio once): the same frames
+    render_prepared(SAMPLE, tmp_path / "mute.mp4", "expression", {"c": 1.4}, clip=clip,
+                    track=track, found=found, frame_range="30:60", audio=False)  # fmt: skip
+    import av
+
+    with av.open(str(tmp_path / "one.mp4")) as c1, av.open(str(tmp_path / "mute.mp4")) as c2:
+        assert len(c1.streams.audio) == 1 and len(c2.streams.audio) == 0
+    mute = _frames(tmp_path / "mute.mp4")
+    assert all(
+        pa == pb and np.array_equal(fa, fb) for (pa, fa), (pb, fb) in zip(a, mute, strict=True)
+    )
 
 
 def test_a_changed_file_is_indexed_again_and_a_foreign_track_refused(tmp_path):

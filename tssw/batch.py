@@ -311,13 +311,15 @@ def run_job(job: Job, *, overwrite=False, progress=None, cancel=None, worker=Non
             kw["overwrite"] = True
         os.makedirs(os.path.dirname(job.output), exist_ok=True)
         if job.prepared is not None:  # a chunk: the parent prepared the whole track once
+            # (and its audio is not written: the join carries the source's once)
             from tssw import batch_prepared
 
             clip, track, found = batch_prepared.load(job.prepared, job.input)
             stats = render_prepared(job.input, job.output, kw.pop("mode"), kw.pop("params"),
                                     clip=clip, track=track, found=found,
                                     frame_range=job.frame_range, progress=progress,
-                                    cancel=cancel, crf=job.crf, **kw)  # fmt: skip
+                                    cancel=cancel, crf=job.crf, audio=False,
+                                    **kw)  # fmt: skip
         else:
             landmarks = job.landmarks
             if job.track is not None and landmarks is None:

@@ -310,7 +310,7 @@ def render(
     return _render(input_path, output_path, mode, params, track, method=method, alpha=alpha,
                    beta=beta, frame_range=frame_range, progress=progress, cancel=cancel,
                    crf=crf, preset=preset, landmark_progress=landmark_progress,
-                   overwrite=overwrite, output_size=output_size)  # fmt: skip
+                   overwrite=overwrite, output_size=output_size, audio=True)  # fmt: skip
 
 
 def render_prepared(
@@ -333,14 +333,16 @@ def render_prepared(
     landmark_progress=None,
     overwrite: bool = False,
     output_size: tuple[int, int] | None = None,
+    audio: bool = True,
 ) -> dict:
     """:func:`render` with the track prepared elsewhere (no landmarks loaded, no smoothing).
 
     A split render (:mod:`tssw.batch_split`) prepares a long clip's track once and renders
     its chunks with it. ``clip`` is what :func:`prepare_clip` (then :func:`weighted_clip`)
     returns for the whole video and ``method``, ``track`` its report, ``found`` (T,) bool
-    the landmark sequence's detected frames; the other arguments are :func:`render`'s, and
-    so is the output (frame for frame, for the same ``clip``).
+    the landmark sequence's detected frames; ``audio=False`` writes the video alone (a
+    chunk: the join carries the source's audio once); the other arguments are
+    :func:`render`'s, and so is the output (frame for frame, for the same ``clip``).
     """
 
     def given(info):
@@ -352,12 +354,12 @@ def render_prepared(
     return _render(input_path, output_path, mode, params, given, method=method, alpha=alpha,
                    beta=beta, frame_range=frame_range, progress=progress, cancel=cancel,
                    crf=crf, preset=preset, landmark_progress=landmark_progress,
-                   overwrite=overwrite, output_size=output_size)  # fmt: skip
+                   overwrite=overwrite, output_size=output_size, audio=audio)  # fmt: skip
 
 
 def _render(input_path, output_path, mode, params, prepared, *, method, alpha, beta,
             frame_range, progress, cancel, crf, preset, landmark_progress, overwrite,
-            output_size) -> dict:  # fmt: skip
+            output_size, audio) -> dict:  # fmt: skip
     """The body of :func:`render`; ``prepared(info) -> (clip, track report, found)``."""
     from tssw.video import VideoWriter, open_video
 
@@ -388,7 +390,7 @@ def _render(input_path, output_path, mode, params, prepared, *, method, alpha, b
         ow, oh = output_size or (info.width, info.height)
         writer = VideoWriter(
             out, int(ow), int(oh), info.fps, crf=crf, preset=preset,
-            audio_source=str(input_path) if info.has_audio else None,
+            audio_source=str(input_path) if info.has_audio and audio else None,
             audio_range=(float(ts[a]), float(t1)), input_path=str(input_path),
             timestamps=ts[a:b] if info.variable_frame_rate else None, overwrite=True,
         )  # fmt: skip
