@@ -199,7 +199,7 @@ def _decoded(path):
         frames = [(float(f.pts * f.time_base), f.to_ndarray(format="bgr24").astype(np.int16))
                   for f in c.decode(c.streams.video[0])]  # fmt: skip
     with av.open(str(path)) as c:
-        audio = [bytes(p) for p in c.demux(c.streams.audio[0]) if p.size]
+        audio = [(p.pts, p.dts, bytes(p)) for p in c.demux(c.streams.audio[0]) if p.size]
     return [t for t, _ in frames], [f for _, f in frames], audio
 
 
@@ -241,6 +241,34 @@ def test_split_at_cuts_joins_without_seam(tmp_path):
     added = [abs(np.abs(joined[t] - joined[t - 1]).mean() - np.abs(source[t] - source[t - 1]).mean())
              for t in range(1, 120)]  # fmt: skip
     assert added[59] <= max(added[:59] + added[60:])
+
+
+def test_split_of_an_mp2_source_carries_its_audio_as_one_piece(tmp_path):
+    """MP2 audio (MPEG-1 sources) is re-encoded to AAC: beside the chunks, once."""
+    import av
+
+    shots = _shots_clip(tmp_path / "shots.mp4")
+    clip = tmp_path / "shots_mp2.mkv"  # the same video, the sample's own MP2 audio
+    with av.open(str(shots)) as v, av.open(str(SAMPLE)) as a, \
+            av.open(str(clip), "w", format="matroska") as out:  # fmt: skip
+        pairs = [(src, stream, out.add_stream_from_template(stream))
+                 for src, stream in ((v, v.streams.video[0]), (a, a.streams.audio[0]))]  # fmt: skip
+        for src, stream, dst in pairs:  # every stream added before the first packet
+            for p in src.demux(stream):
+                if p.size:
+                    p.stream = dst
+                    out.mux(p)
+    from tssw.pipeline import render
+
+    render(clip, tmp_path / "one.mp4", "expression", {"c": 1.5})
+    jobs = batch.plan([str(clip)], tmp_path / "out", _preset(params={"c": 1.5}))
+    with batch.LocalPool(2) as pool:
+        rep = batch.run_batch(jobs, tmp_path / "out", pool, split=2, min_chunk=25)
+    assert (rep["clips"][0]["status"], rep["clips"][0]["chunks"]) == ("done", 2)
+    ts1, _, audio1 = _decoded(tmp_path / "one.mp4")
+    ts2, _, audio2 = _decoded(jobs[0].output)
+    assert ts1 == ts2 and audio1 == audio2 and len(audio1) > 100  # (pts, dts, bytes) each
+    assert sorted(os.listdir(tmp_path / "out")) == ["batch-report.json", "shots_mp2_expression.mp4"]
 
 
 def test_sigterm_stops_the_batch_cleanly(clips, tmp_path):

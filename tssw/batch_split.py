@@ -14,10 +14,11 @@ from __future__ import annotations
 import dataclasses
 import os
 import shutil
+import threading
 import time
 import uuid
 
-from tssw.errors import TsswError
+from tssw.errors import TsswError, VideoError
 
 
 @dataclasses.dataclass
@@ -30,6 +31,36 @@ class _Parent:
     info: object
     t0: float
     prepare_seconds: float  # the clip prepared (landmarks, cuts, track), before the chunks
+    audio: object = None  # _AudioTrack: the source's audio written beside the chunks
+
+
+class _AudioTrack(threading.Thread):
+    """The clip's audio range carried to ``folder/audio.mp4`` (:func:`tssw.chunks.audio_track`)
+    while the chunks render, so an MP2 or PCM source is not re-encoded after them."""
+
+    def __init__(self, p: _Parent, cancel):
+        super().__init__(name="tssw-split-audio", daemon=True)
+        self.source, self.range, self.cancel = p.job.input, _audio_range(p), cancel
+        self.path = os.path.join(p.folder, "audio.mp4")
+        self.error: BaseException | None = None
+
+    def run(self) -> None:
+        from tssw.chunks import audio_track
+
+        try:
+            audio_track(self.source, self.path, *self.range, cancel=self.cancel)
+        except BaseException as exc:  # reported by the join
+            self.error = exc
+
+
+def _audio_range(p: _Parent) -> tuple[float, float]:
+    """Seconds ``(t0, t1)`` of the split range on the source's video timeline."""
+    from tssw.video import open_video
+
+    with open_video(p.job.input) as reader:
+        ts = reader.timestamps()
+    a, b = p.pieces[0][0], p.pieces[-1][1]
+    return float(ts[a]), float(ts[b - 1]) + 1.0 / float(p.info.fps)
 
 
 def _landmarks(job, cancel):
@@ -133,6 +164,10 @@ def run_split(jobs, executor, overwrite, on_event, cancel, parts, min_chunk) -> 
                           total))  # fmt: skip
             return None
 
+        for p in parents.values():
+            if p.info.has_audio:
+                p.audio = _AudioTrack(p, cancel)
+                p.audio.start()
         results = executor.run(run, overwrite, relay, cancel)
         by_index = {j.index: e for j, e in zip(run, results, strict=True)}
         entries = []
@@ -146,13 +181,14 @@ def run_split(jobs, executor, overwrite, on_event, cancel, parts, min_chunk) -> 
         return entries
     finally:
         for p in parents.values():
+            if p.audio is not None:
+                p.audio.join()  # it writes in the folder: stopped (cancel) or done first
             shutil.rmtree(p.folder, ignore_errors=True)
 
 
 def _join(p: _Parent, by_index: dict, cancel) -> dict:
     from tssw.batch import _one_line, _stub
     from tssw.chunks import join
-    from tssw.video import open_video
 
     parts = [by_index[s.index] for s in p.subs]
     workers = sorted({e["worker"] for e in parts if e.get("worker")})
@@ -166,13 +202,16 @@ def _join(p: _Parent, by_index: dict, cancel) -> dict:
             return entry
     entry = _stub(p.job, "failed", "", ", ".join(workers))
     try:
-        with open_video(p.job.input) as reader:
-            ts = reader.timestamps()
-        a, b = p.pieces[0][0], p.pieces[-1][1]
-        t1 = float(ts[b - 1]) + 1.0 / float(p.info.fps)
+        t0, t1 = _audio_range(p)
         t_join = time.perf_counter()
+        audio = None
+        if p.audio is not None:
+            p.audio.join()
+            if p.audio.error is not None:
+                raise VideoError(f"carrying the audio: {_one_line(p.audio.error)}")
+            audio = p.audio.path
         join([e["output"] for e in parts], p.job.output, source=p.job.input, fps=p.info.fps,
-             t0=float(ts[a]), t1=t1, has_audio=p.info.has_audio)  # fmt: skip
+             t0=t0, t1=t1, has_audio=p.info.has_audio, audio=audio)  # fmt: skip
         t_join = time.perf_counter() - t_join
     except (TsswError, ValueError, OSError) as exc:
         entry["reason"] = f"joining the chunks failed: {_one_line(exc)}"

@@ -147,9 +147,71 @@ def plan_chunks(cuts, a: int, b: int, parts: int, min_frames: int = 250) -> list
     return list(zip(bounds[:-1], bounds[1:], strict=True))
 
 
-def join(chunks, output, *, source, fps, t0: float, t1: float, has_audio: bool) -> None:
+def audio_track(source, path, t0: float, t1: float, cancel=None) -> str:
+    """Write ``source``'s audio over ``[t0, t1)`` seconds to ``path`` (an audio-only MP4),
+    exactly as a one-piece render carries it (copied, or re-encoded to AAC); run beside
+    the chunk renders so the join only copies its packets."""
+    from tssw import outputs
+    from tssw.video.audio import AudioCarrier
+
+    tmp = outputs.temp_path(os.path.abspath(str(path)))
+    try:
+        with av.open(tmp, "w", format="mp4") as out:
+            carrier = AudioCarrier(out, str(source), t0, t1)
+            try:
+                t = 0.0
+                while t < t1 - t0:
+                    if cancel is not None and cancel.is_set():
+                        raise Cancelled("cancelled while carrying the audio")
+                    t += 2.0
+                    carrier.pump(t)
+                carrier.finish()
+            finally:
+                carrier.close()
+        os.replace(tmp, path)
+    except BaseException:
+        outputs.discard(tmp)
+        raise
+    return str(path)
+
+
+class _TrackCopy:
+    """The packets of an audio-only file (:func:`audio_track`) muxed as they are, with
+    AudioCarrier's ``pump(until)`` / ``finish()`` so the output stays interleaved."""
+
+    def __init__(self, out, path):
+        self._in = av.open(str(path))
+        stream = self._in.streams.audio[0]
+        self._out, self._container, self._tb = (
+            out.add_stream_from_template(stream),
+            out,
+            stream.time_base,
+        )
+        self._packets = (p for p in self._in.demux(stream) if p.size)
+        self._next = next(self._packets, None)
+
+    def pump(self, until: float) -> None:
+        while self._next is not None and (self._next.pts is None
+                                          or float(self._next.pts * self._tb) < until):  # fmt: skip
+            self._next.stream = self._out
+            self._container.mux(self._next)
+            self._next = next(self._packets, None)
+
+    def finish(self) -> None:
+        self.pump(float("inf"))
+        self.close()
+
+    def close(self) -> None:
+        if self._in is not None:
+            self._in.close()
+            self._in = None
+
+
+def join(chunks, output, *, source, fps, t0: float, t1: float, has_audio: bool,
+         audio=None) -> None:  # fmt: skip
     """Concatenate the video of ``chunks`` (paths, in order, each starting at time 0) into
-    ``output`` and carry ``source``'s audio over ``[t0, t1)`` seconds once.
+    ``output`` and carry ``source``'s audio over ``[t0, t1)`` seconds once (or copy the
+    packets of ``audio``, that range already written by :func:`audio_track`).
 
     Chunk ``k`` is shifted by the frames of the chunks before it at ``fps``; the packets are
     copied, not re-encoded. The file is written under a temporary name and renamed; it
@@ -162,7 +224,7 @@ def join(chunks, output, *, source, fps, t0: float, t1: float, has_audio: bool) 
     tmp = outputs.temp_path(output)
     fps = Fraction(fps)
     inputs = [av.open(str(p)) for p in chunks]
-    out = None
+    out = carrier = None
     try:
         streams = [c.streams.video[0] for c in inputs]
         extradata = {bytes(s.codec_context.extradata or b"") for s in streams}
@@ -170,7 +232,10 @@ def join(chunks, output, *, source, fps, t0: float, t1: float, has_audio: bool) 
             raise VideoError(f"{output}: the chunks' encoder headers differ; cannot join them")
         out = av.open(tmp, "w", format="mp4")
         vout = out.add_stream_from_template(streams[0])
-        audio = AudioCarrier(out, str(source), t0, t1) if has_audio else None
+        if audio is not None:
+            carrier = _TrackCopy(out, audio)
+        elif has_audio:
+            carrier = AudioCarrier(out, str(source), t0, t1)
         start = 0  # frames before this chunk
         for container, stream in zip(inputs, streams, strict=True):
             tb = stream.time_base
@@ -188,11 +253,11 @@ def join(chunks, output, *, source, fps, t0: float, t1: float, has_audio: bool) 
                 packet.stream = vout
                 out.mux(packet)
                 n += 1
-                if audio is not None and packet.pts is not None:
-                    audio.pump(float(packet.pts * tb) + 0.5)
+                if carrier is not None and packet.pts is not None:
+                    carrier.pump(float(packet.pts * tb) + 0.5)
             start += n
-        if audio is not None:
-            audio.finish()
+        if carrier is not None:
+            carrier.finish()
         out.close()
         out = None
         outputs.commit(tmp, output)
@@ -205,5 +270,7 @@ def join(chunks, output, *, source, fps, t0: float, t1: float, has_audio: bool) 
         outputs.discard(tmp)
         raise
     finally:
+        if carrier is not None:
+            carrier.close()
         for c in inputs:
             c.close()
