@@ -15,6 +15,9 @@ import os
 from pathlib import Path
 
 PREFIX_LEN = 32  # hex digits of the key in the file name
+#: What the tracker finds changes with this (2: each face fitted from five boxes): an entry
+#: of another version is tracked again.
+TRACK_VERSION = 2
 
 
 def cache_dir() -> Path:
@@ -59,6 +62,8 @@ def load(path, info, key: str):
         seq = io.load_json(str(entry), info, str(path))
         if seq.meta.get("cache_key") != key:
             raise ValueError("cache entry of another clip")
+        if seq.meta.get("track_version") != TRACK_VERSION:
+            raise ValueError("cache entry of another tracker version")
         return seq
     except Exception:  # noqa: BLE001 - a damaged entry of any kind is recomputed
         with contextlib.suppress(OSError):
@@ -72,6 +77,7 @@ def store(seq, key: str) -> None:
     from tssw.landmarks import io
 
     seq.meta["cache_key"] = key
+    seq.meta["track_version"] = TRACK_VERSION
     try:
         entry = entry_path(key, len(seq))
         entry.parent.mkdir(parents=True, exist_ok=True)
@@ -80,6 +86,7 @@ def store(seq, key: str) -> None:
         pass
     finally:
         seq.meta.pop("cache_key", None)
+        seq.meta.pop("track_version", None)
 
 
 def entries() -> list[Path]:

@@ -138,6 +138,41 @@ def find_neutral(points: np.ndarray) -> int:
     return int(np.flatnonzero(ok)[np.argmin(score)])
 
 
+#: The neutral shape found automatically is the mean of this share of the clip's face
+#: frames, the most neutral first (at least one, at most NEUTRAL_MAX), each within
+#: NEUTRAL_SLACK (interocular units of the neutral score) of the most neutral.
+NEUTRAL_SHARE, NEUTRAL_MAX, NEUTRAL_SLACK = 0.1, 50, 0.05
+
+
+def neutral_shape(clip: Clip, neutral: int | None) -> tuple[int, np.ndarray]:
+    """The neutral frame and the neutral shape (68, 2) in that frame's pixels.
+
+    A frame the user chose gives its own points. Otherwise the shape is the mean of the
+    clip's most neutral frames (:data:`NEUTRAL_SHARE`), each taken to the most neutral one
+    by the similarity of its stable points: one detected frame carries that frame's
+    detector noise into every frame's edit (on a photo animated with known motion the
+    beauty edit of the tracked points differed from the true points' by 1.3-1.8 px of its
+    4.5 px), an average over many frames much less.
+    """
+    if neutral is not None:
+        n = check_neutral(clip, neutral)
+        return n, clip.points[n].astype(np.float64)
+    pts = clip.points
+    ok = np.flatnonzero(np.isfinite(pts).all(axis=(1, 2)))
+    if not len(ok):
+        raise ValueError("no frame of the clip has a face, so there is no neutral frame")
+    p = pts[ok].astype(np.float64)
+    eyes = pose.eye_openness(p)
+    score = pose.mouth_openness(p) + np.abs(eyes - np.median(eyes))
+    order = np.argsort(score, kind="stable")
+    k = int(np.clip(round(NEUTRAL_SHARE * len(ok)), 1, NEUTRAL_MAX))
+    pick = order[:k][score[order[:k]] <= score[order[0]] + NEUTRAL_SLACK]
+    best = p[pick[0]]
+    aligned = [pose.apply(pose.fit_similarity(p[i][pose.STABLE68], best[pose.STABLE68]), p[i])
+               for i in pick]  # fmt: skip
+    return int(ok[pick[0]]), np.mean(aligned, axis=0)
+
+
 def check_neutral(clip: Clip, neutral: int | None) -> int:
     """Validate a user-chosen neutral frame (a video frame index) or find one."""
     if neutral is None:

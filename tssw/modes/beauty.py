@@ -25,7 +25,7 @@ from scipy.optimize import least_squares
 from scipy.spatial import cKDTree
 
 from tssw.modes import beauty_set, guard, pose
-from tssw.modes.base import Clip, GeometricMode, check_neutral, check_range
+from tssw.modes.base import Clip, GeometricMode, check_range, neutral_shape
 from tssw.modes.shape import ShapeEdit, ShapeParams
 
 # Weight of the pull back to the original points in the LM fit: it removes the free
@@ -151,8 +151,7 @@ class BeautyMode(GeometricMode):
         super().prepare(clip)
         self.shape_edit.prepare(clip)
         self.guard.reset(clip, self.edit)
-        self.neutral = check_neutral(clip, self.params.neutral)
-        self.neutral68 = clip.points[self.neutral].astype(np.float64)
+        self.neutral, self.neutral68 = neutral_shape(clip, self.params.neutral)
         norm = beauty_set.normalize(self.neutral68)
         # The similarity taking the neutral frame's pixels to its normalized shape.
         to_norm = pose.fit_similarity(self.neutral68, norm)

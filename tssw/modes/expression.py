@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tssw.modes import guard, pose
-from tssw.modes.base import Clip, GeometricMode, check_neutral, check_range
+from tssw.modes.base import Clip, GeometricMode, check_range, neutral_shape
 
 C_MIN, C_MAX = 0.0, 3.0
 
@@ -79,8 +79,7 @@ class ExpressionMode(GeometricMode):
     def prepare(self, clip: Clip) -> None:
         super().prepare(clip)
         self.guard.reset(clip, self.edit)
-        self.neutral = check_neutral(clip, self.params.neutral)
-        self.neutral68 = clip.points[self.neutral].astype(np.float64)
+        self.neutral, self.neutral68 = neutral_shape(clip, self.params.neutral)
 
     def edit(self, t: int, Q: np.ndarray) -> np.ndarray:
         """The unguarded targets of frame ``t`` (rows of ``Q``)."""
