@@ -6,7 +6,10 @@ Shift+Left/Right one second, Home/End, I/O in and out points, Up/Down previous/n
 
 from __future__ import annotations
 
+import shiboken6
+from PySide6.QtCore import QEvent, QObject, Qt
 from PySide6.QtGui import QAction, QKeySequence
+from PySide6.QtWidgets import QAbstractSlider, QAbstractSpinBox, QComboBox, QLineEdit, QWidget
 
 # (menu, name, text, shortcut, slot on the window); None as the name is a separator.
 ACTIONS = (
@@ -77,4 +80,53 @@ def install(window) -> dict[str, QAction]:
         window.addAction(action)
         actions[name] = action
     window.recent_menu = menus["&File"].addMenu("Open &recent")
+    keys = FocusedControlKeys(window)
+    for control in window.findChildren(QWidget):  # the panels exist by now
+        if isinstance(control, CONTROL_TYPES):
+            control.installEventFilter(keys)
     return actions
+
+
+#: Keys a focused slider, spin box, combo box or text field uses itself (a slider moves).
+CONTROL_KEYS = frozenset(
+    (Qt.Key.Key_Left, Qt.Key.Key_Right, Qt.Key.Key_Up, Qt.Key.Key_Down, Qt.Key.Key_Home,
+     Qt.Key.Key_End, Qt.Key.Key_PageUp, Qt.Key.Key_PageDown)
+)  # fmt: skip
+CONTROL_TYPES = (QAbstractSlider, QAbstractSpinBox, QComboBox, QLineEdit)
+
+
+class FocusedControlKeys(QObject):
+    """Left/Right (and the other arrow keys, Home/End) on a focused slider or spin box move
+    the control, not the frame: the control claims them before the window's shortcuts
+    (a ShortcutOverride it accepts). Elsewhere they keep their transport meaning."""
+
+    def eventFilter(self, obj, event) -> bool:  # noqa: N802 (Qt API)
+        if (
+            event.type() == QEvent.Type.ShortcutOverride
+            and event.key() in CONTROL_KEYS
+            and not event.modifiers() & ~Qt.KeyboardModifier.KeypadModifier
+            and isinstance(obj, CONTROL_TYPES)
+            and obj.isEnabled()
+        ):
+            event.accept()
+        return False
+
+
+def name_undo_steps(actions: dict[str, QAction], stack) -> None:
+    """Edit > Undo / Redo name the step they would undo or redo ("Undo c 1.0 -> 1.3") and
+    are disabled when there is none (``stack`` a QUndoStack)."""
+
+    def show(*_) -> None:
+        if not all(shiboken6.isValid(o) for o in (stack, actions["undo"], actions["redo"])):
+            return  # the window is being destroyed (the stack emits while it clears)
+        for name, verb, text, can in (
+            ("undo", "&Undo", stack.undoText(), stack.canUndo()),
+            ("redo", "&Redo", stack.redoText(), stack.canRedo()),
+        ):
+            actions[name].setText(f"{verb} {text}" if text else verb)
+            actions[name].setEnabled(can)
+
+    for signal in (stack.indexChanged, stack.undoTextChanged, stack.redoTextChanged,
+                   stack.cleanChanged):  # fmt: skip
+        signal.connect(show)
+    show()

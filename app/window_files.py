@@ -129,7 +129,10 @@ class FileActions:
             self.notify("Cannot use this photo as the template",
                         f"{os.path.basename(path)} cannot be read as an image")  # fmt: skip
             return False
-        self.project.set_mode_param("template", path, "makeup")
+        from app.project import undo_params
+
+        undo_params.change(self.session.undo, self.project, ("param", "makeup", "template"),
+                           path, mergeable=False)  # fmt: skip
         return True
 
     def dragEnterEvent(self, event) -> None:  # noqa: N802

@@ -3,12 +3,13 @@ can fade in or out over a shot; the keys show as diamonds on the timeline.
 
 "Set key" stores the mode's slider value at the playhead (or changes the key there);
 "Remove key" deletes the key at the playhead; the ramp (linear or ease) is the one out of
-the key. The preview, the render cache and the export all follow the keys
+the key; a diamond dragged on the timeline moves its key. Each is one undo step. The preview, the render cache and the export all follow the keys
 (:mod:`tssw.keyframes`).
 """
 
 from __future__ import annotations
 
+from PySide6.QtGui import QUndoStack
 from PySide6.QtWidgets import (
     QComboBox,
     QGroupBox,
@@ -18,6 +19,7 @@ from PySide6.QtWidgets import (
     QVBoxLayout,
 )
 
+from app.project import undo_params
 from app.project.model import Project
 from tssw.keyframes import NEUTRAL, RAMPS
 
@@ -28,9 +30,9 @@ KEYED = {mode: param for mode, param in NEUTRAL}
 class KeyframePanel(QGroupBox):
     """Set and remove keys of the current mode's parameter at the playhead."""
 
-    def __init__(self, project: Project, parent=None) -> None:
+    def __init__(self, project: Project, stack: QUndoStack, parent=None) -> None:
         super().__init__("Keyframes", parent)
-        self.project = project
+        self.project, self.stack = project, stack
         box = QVBoxLayout(self)
         row = QHBoxLayout()
         self.set_key = QPushButton("Set key")
@@ -62,15 +64,16 @@ class KeyframePanel(QGroupBox):
         if param is None or p.info is None:
             return
         try:
-            p.set_keyframe(p.mode, param, p.current_frame, float(p.mode_params[p.mode][param]),
-                           self.ramp.currentText())  # fmt: skip
+            undo_params.set_key(self.stack, p, p.mode, param, p.current_frame,
+                                float(p.mode_params[p.mode][param]),
+                                self.ramp.currentText())  # fmt: skip
         except ValueError as exc:
             self.keys_label.setText(str(exc))
 
     def _remove(self) -> None:
         p, param = self.project, self.param()
         if param is not None:
-            p.remove_keyframe(p.mode, param, p.current_frame)
+            undo_params.remove_key(self.stack, p, p.mode, param, p.current_frame)
 
     def refresh(self, *_) -> None:
         p, param = self.project, self.param()

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 
 from PySide6.QtCore import Signal
+from PySide6.QtGui import QUndoStack
 from PySide6.QtWidgets import (
     QButtonGroup,
     QCheckBox,
@@ -22,7 +23,8 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from app.panels._binding import bind, labeled_slider
+from app.panels._binding import bind, bind_choice, labeled_slider
+from app.project import undo_params
 from app.project.model import MODES, Project
 from tssw.modes.shape import CONTROLS as SHAPE_CONTROLS
 from tssw.modes.shape import RANGE as SHAPE_RANGE
@@ -55,9 +57,9 @@ class ModePanel(QWidget):
     template_chosen = Signal(str)
     source_chosen = Signal(str)
 
-    def __init__(self, project: Project, parent=None) -> None:
+    def __init__(self, project: Project, stack: QUndoStack, parent=None) -> None:
         super().__init__(parent)
-        self.project = project
+        self.project, self.stack = project, stack
         layout = QVBoxLayout(self)
         picker = QGridLayout()  # 3 a row: five labels do not fit one row of the dock
         self.buttons = QButtonGroup(self)
@@ -73,9 +75,12 @@ class ModePanel(QWidget):
         for mode in MODES:
             self.pages.addWidget(getattr(self, f"_page_{mode}")())
         layout.addWidget(self.pages)
-        self.buttons.idClicked.connect(lambda i: project.set_mode(MODES[i]))
+        self.buttons.idClicked.connect(
+            lambda i: undo_params.change(stack, project, ("mode",), MODES[i], mergeable=False)
+        )
         project.mode_changed.connect(self._show_mode)
         project.params_changed.connect(self._refresh_files)
+        project.params_changed.connect(self._refresh_choices)
         self._show_mode(project.mode)
 
     def _show_mode(self, mode: str) -> None:
@@ -90,12 +95,7 @@ class ModePanel(QWidget):
     def _slider(self, form, mode, name, label, lo, hi, decimals=2):
         slider = labeled_slider(lo, hi, decimals)
         slider.setObjectName(f"{mode}_{name}")
-        bind(
-            slider,
-            lambda: float(self._param(mode, name)),
-            lambda v: self.project.set_mode_param(name, v, mode),
-            self.project.params_changed,
-        )
+        bind(slider, self.stack, self.project, ("param", mode, name))
         form.addRow(label, slider)
         self.controls.setdefault(mode, {})[name] = slider
         return slider
@@ -121,9 +121,8 @@ class ModePanel(QWidget):
         for code, text in (("F", "female faces"), ("M", "male faces"), ("any", "all faces")):
             subset.addItem(text, code)
         subset.setCurrentIndex(max(0, subset.findData(self._param("beauty", "subset"))))
-        subset.currentIndexChanged.connect(
-            lambda i: self.project.set_mode_param("subset", subset.itemData(i), "beauty")
-        )
+        bind_choice(subset, self.stack, self.project, ("param", "beauty", "subset"),
+                    subset.currentIndexChanged, subset.itemData)  # fmt: skip
         form.addRow("training subset", subset)
         self.controls.setdefault("beauty", {})["subset"] = subset
         return page
@@ -138,16 +137,13 @@ class ModePanel(QWidget):
             slider = labeled_slider(*SHAPE_RANGE)
             slider.setObjectName(f"shape_{name}")
             slider.setToolTip(f"+1: {plus}")
-            bind(
-                slider,
-                lambda n=name: float(self._param("shape", n)),
-                lambda v, n=name: self.project.set_mode_param(n, v, "shape"),
-                self.project.params_changed,
-            )
+            bind(slider, self.stack, self.project, ("param", "shape", name))
             reset = QPushButton("reset")
             reset.setObjectName(f"shape_{name}_reset")
             reset.clicked.connect(
-                lambda _=False, n=name: self.project.set_mode_param(n, 0.0, "shape")
+                lambda _=False, n=name: undo_params.change(
+                    self.stack, self.project, ("param", "shape", n), 0.0, mergeable=False
+                )
             )
             box.addWidget(slider, 1)
             box.addWidget(reset)
@@ -171,7 +167,10 @@ class ModePanel(QWidget):
         self._slider(form, "makeup", "smooth", "smoothing (skin-only)", 0.0, 1.0)
         skin = QCheckBox("skin-only smoothing (no template)")
         skin.setChecked(bool(self._param("makeup", "skin_only")))
-        skin.toggled.connect(lambda v: self.project.set_mode_param("skin_only", v, "makeup"))
+        skin.setObjectName("makeup_skin_only")
+        bind_choice(skin, self.stack, self.project, ("param", "makeup", "skin_only"),
+                    skin.toggled, bool)  # fmt: skip
+        self.controls["makeup"]["skin_only"] = skin
         form.addRow(skin)
         return page
 
@@ -188,20 +187,38 @@ class ModePanel(QWidget):
         offset.setObjectName("replacement_offset")
         offset.setRange(-100000, 100000)
         offset.setValue(int(self._param("replacement", "offset")))
-        offset.valueChanged.connect(
-            lambda v: self.project.set_mode_param("offset", int(v), "replacement")
-        )
+        bind(offset, self.stack, self.project, ("param", "replacement", "offset"))
         auto = QCheckBox("retime automatically (DTW on mouth and eyes)")
         auto.setObjectName("replacement_auto")
         auto.setChecked(bool(self._param("replacement", "auto_offset")))
-        auto.toggled.connect(
-            lambda v: self.project.set_mode_param("auto_offset", bool(v), "replacement")
-        )
+        bind_choice(auto, self.stack, self.project, ("param", "replacement", "auto_offset"),
+                    auto.toggled, bool)  # fmt: skip
         auto.toggled.connect(lambda v: offset.setEnabled(not v))
+        self.controls["replacement"] = {"offset": offset, "auto_offset": auto}
         offset.setEnabled(not auto.isChecked())
         form.addRow(auto)
         form.addRow("time offset (frames)", offset)
         return page
+
+    def _refresh_choices(self) -> None:
+        """Combo and check boxes follow the model (an undo, an opened project)."""
+        subset = self.controls["beauty"]["subset"]
+        i = subset.findData(self._param("beauty", "subset"))
+        for box, want in (
+            (self.controls["makeup"]["skin_only"], bool(self._param("makeup", "skin_only"))),
+            (self.controls["replacement"]["auto_offset"],
+             bool(self._param("replacement", "auto_offset"))),
+        ):  # fmt: skip
+            if box.isChecked() != want:
+                box.blockSignals(True)
+                box.setChecked(want)
+                box.blockSignals(False)
+        offset = self.controls["replacement"]["offset"]
+        offset.setEnabled(not self.controls["replacement"]["auto_offset"].isChecked())
+        if i >= 0 and subset.currentIndex() != i:
+            subset.blockSignals(True)
+            subset.setCurrentIndex(i)
+            subset.blockSignals(False)
 
     def _refresh_files(self) -> None:
         t = self._param("makeup", "template")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from PySide6.QtCore import Qt, Signal
+from PySide6.QtGui import QUndoStack
 from PySide6.QtWidgets import (
     QButtonGroup,
     QCheckBox,
@@ -15,7 +16,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from app.panels._binding import bind, labeled_slider
+from app.panels._binding import bind, bind_choice, labeled_slider
 from app.project.model import METHODS, Project
 from app.views.viewer import VIEWS
 
@@ -31,28 +32,29 @@ OVERLAYS = (
 class SolverPanel(QWidget):
     """alpha and beta as labeled sliders with spin boxes; the method for comparison."""
 
-    def __init__(self, project: Project, parent=None) -> None:
+    def __init__(self, project: Project, stack: QUndoStack, parent=None) -> None:
         super().__init__(parent)
         form = QFormLayout(self)
         self.alpha = labeled_slider(0.01, 10.0)
         self.alpha.setObjectName("alpha")
-        bind(self.alpha, lambda: project.alpha, lambda v: project.set_params(alpha=v),
-             project.params_changed)  # fmt: skip
+        bind(self.alpha, stack, project, ("solver", "alpha"))
         self.beta = labeled_slider(0.01, 50.0)
         self.beta.setObjectName("beta")
-        bind(self.beta, lambda: project.beta, lambda v: project.set_params(beta=v),
-             project.params_changed)  # fmt: skip
+        bind(self.beta, stack, project, ("solver", "beta"))
         self.method = QComboBox()
         self.method.setObjectName("method")
         self.method.addItems(list(METHODS))
         self.method.setCurrentText(project.method)
-        self.method.currentTextChanged.connect(lambda m: project.set_params(method=m))
-        project.params_changed.connect(
-            lambda: (
-                self.method.currentText() != project.method
-                and self.method.setCurrentText(project.method)
-            )
-        )
+        bind_choice(self.method, stack, project, ("solver", "method"),
+                    self.method.currentTextChanged)  # fmt: skip
+
+        def show_method() -> None:
+            if self.method.currentText() != project.method:
+                self.method.blockSignals(True)
+                self.method.setCurrentText(project.method)
+                self.method.blockSignals(False)
+
+        project.params_changed.connect(show_method)
         self.alpha.setToolTip(
             "alpha: how smooth the warp is in space. Higher: softer, wider "
             "deformation; lower: follows each landmark more tightly."

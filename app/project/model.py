@@ -274,6 +274,29 @@ class Project(QObject):
         self.keyframes[(mode, param)] = keyed
         self._keys_changed()
 
+    def validate_keys(self, mode: str, param: str, keyed: dict) -> None:
+        """ValueError unless ``{frame: (value, ramp)}`` are valid keys of ``mode``'s ``param``."""
+        from tssw.keyframes import RAMPS, edit_weight
+
+        for _value, ramp in keyed.values():
+            if ramp not in RAMPS:
+                raise ValueError(f"ramp must be one of {', '.join(RAMPS)}")
+        if keyed:
+            edit_weight(mode, param, [(k, v, r) for k, (v, r) in keyed.items()], 1)
+
+    def replace_keys(self, mode: str, param: str, keyed: dict) -> None:
+        """Set all keys of ``mode``'s ``param`` at once, ``{frame: (value, ramp)}`` (empty:
+        not keyed); the undo steps of :mod:`app.project.undo_params` use it."""
+        keyed = {int(t): (float(v), str(r)) for t, (v, r) in keyed.items()}
+        self.validate_keys(mode, param, keyed)
+        if keyed == self.keyframes.get((mode, param), {}):
+            return
+        if keyed:
+            self.keyframes[(mode, param)] = keyed
+        else:
+            self.keyframes.pop((mode, param), None)
+        self._keys_changed()
+
     def remove_keyframe(self, mode: str, param: str, t: int) -> bool:
         keyed = self.keyframes.get((mode, param), {})
         if int(t) not in keyed:

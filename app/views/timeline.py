@@ -1,5 +1,5 @@
 """The timeline: thumbnails, playhead, in/out range, marks and keyframes (diamonds); click or
-drag to scrub.
+drag to scrub; drag a keyframe's diamond to move the key (one undo step).
 
 Under the thumbnails, the cache bar (as in Resolve) shows the frames the render cache holds
 edited for the current parameters: playback shows those edited at the clip's rate.
@@ -12,9 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 from PySide6.QtCore import QPointF, QRectF, QSize, Qt
-from PySide6.QtGui import QColor, QImage, QPainter, QPen, QPixmap, QPolygonF
+from PySide6.QtGui import QColor, QImage, QPainter, QPen, QPixmap, QPolygonF, QUndoStack
 from PySide6.QtWidgets import QSizePolicy, QWidget
 
+from app.project import undo_params
 from app.project.model import Project
 
 MARK_COLOURS = {
@@ -29,14 +30,16 @@ RULER_H = 14
 CACHE_H = 3
 CACHE_COLOUR = QColor("#42a5f5")
 KEY_COLOUR = QColor("#ffd54f")
+KEY_R = 6  # half-size of a key's diamond, px
 
 
 class Timeline(QWidget):
     """Scrub bar over the whole clip. ``marks()`` lists every marked frame, sorted."""
 
-    def __init__(self, project: Project, parent=None) -> None:
+    def __init__(self, project: Project, stack: QUndoStack | None = None, parent=None) -> None:
         super().__init__(parent)
-        self.project = project
+        self.project, self.stack = project, stack
+        self._key_drag: tuple[int, int] | None = None  # (key frame, frame it is dragged to)
         self.thumbnails: dict[int, QPixmap] = {}
         self.jitter_frames = np.zeros(0, int)
         self.cache_source = None  # callable(n) -> (n,) bool of rendered frames
@@ -109,12 +112,43 @@ class Timeline(QWidget):
         n = max(self.project.frame_count, 1)
         return int(np.clip(np.floor(x / max(self.width(), 1) * n), 0, n - 1))
 
+    def key_at(self, x: float, y: float) -> int | None:
+        """The key frame whose diamond is under ``(x, y)`` (widget pixels), or None."""
+        if abs(y - (RULER_H + THUMB_H / 2)) > KEY_R + 2:
+            return None
+        keys = [t for t in self.key_frames() if abs(self._x(t) - x) <= KEY_R + 2]
+        return min(keys, key=lambda t: abs(self._x(t) - x)) if keys else None
+
     def mousePressEvent(self, event) -> None:  # noqa: N802
-        self.project.set_frame(self.frame_at(event.position().x()))
+        pos = event.position()
+        t = self.key_at(pos.x(), pos.y()) if self.stack is not None else None
+        if t is not None and event.button() == Qt.MouseButton.LeftButton:
+            self._key_drag = (t, t)
+            self.project.set_frame(t)
+            return
+        self.project.set_frame(self.frame_at(pos.x()))
 
     def mouseMoveEvent(self, event) -> None:  # noqa: N802
-        if event.buttons() & Qt.MouseButton.LeftButton:
-            self.project.set_frame(self.frame_at(event.position().x()))
+        if not event.buttons() & Qt.MouseButton.LeftButton:
+            return
+        if self._key_drag is not None:
+            self._key_drag = (self._key_drag[0], self.frame_at(event.position().x()))
+            self.update()
+            return
+        self.project.set_frame(self.frame_at(event.position().x()))
+
+    def mouseReleaseEvent(self, event) -> None:  # noqa: N802
+        if self._key_drag is None:
+            return
+        (t, to), self._key_drag = self._key_drag, None
+        p = self.project
+        moved = False
+        for (mode, param), keyed in list(p.keyframes.items()):
+            if mode == p.mode and t in keyed:
+                moved |= undo_params.move_key(self.stack, p, mode, param, t, to)
+        if moved:
+            p.set_frame(to)
+        self.update()
 
     # ---- painting ----------------------------------------------------------------------
     def paintEvent(self, event) -> None:  # noqa: N802
@@ -168,10 +202,15 @@ class Timeline(QWidget):
         painter.setPen(QPen(QColor("#212121"), 1))
         painter.setBrush(KEY_COLOUR)
         y = RULER_H + THUMB_H / 2
-        for t in self.key_frames():
+        frames = self.key_frames()
+        if self._key_drag is not None:  # the dragged key is drawn where it would land
+            t0, to = self._key_drag
+            frames = [to if t == t0 else t for t in frames]
+        r = KEY_R
+        for t in frames:
             x = self._x(t)
-            painter.drawPolygon(QPolygonF([QPointF(x, y - 6), QPointF(x + 6, y),
-                                           QPointF(x, y + 6), QPointF(x - 6, y)]))  # fmt: skip
+            painter.drawPolygon(QPolygonF([QPointF(x, y - r), QPointF(x + r, y),
+                                           QPointF(x, y + r), QPointF(x - r, y)]))  # fmt: skip
 
     def _paint_ruler(self, painter: QPainter, w: int, n: int) -> None:
         painter.setPen(QColor("#9e9e9e"))
