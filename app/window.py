@@ -155,6 +155,7 @@ class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, QM
         self.curves.setMinimumHeight(160)
         self.curves.setMaximumHeight(240)
         col.addWidget(self.curves, 1)
+        self.curves.span_changed.connect(self.timeline.set_margins)  # one time axis
         bottom.setMaximumHeight(340)
         timeline_dock = self._dock("Timeline", bottom, Qt.DockWidgetArea.BottomDockWidgetArea)
         self.resizeDocks([controls_dock, surfaces_dock], [430, 380], Qt.Orientation.Horizontal)

@@ -1,9 +1,12 @@
 """Live plots of the current frame's warp surfaces (pyqtgraph).
 
 Two images, the horizontal (dx) and vertical (dy) backward displacement in pixels, each
-with a colour bar, and a cross-section of both along the row under the cursor. A 3D
-surface view is added when pyqtgraph's OpenGL module can be used (it needs PyOpenGL and a
-GL context); otherwise a note says why and the 2D views remain.
+with a colour bar, and a cross-section of both along the row under the cursor (at first
+the face's centre row). A 3D surface view is added when pyqtgraph's OpenGL module can be
+used (it needs PyOpenGL and a GL context); otherwise a note says why and the 2D views
+remain. The 3D view is to true scale: x, y and the height share one pixel scale (the
+height exaggerated a fixed :data:`Z_EXAGGERATION` times, said in its title), so a 0.2 px
+displacement stays flat where a 20 px one stands up; a grid of 10 px squares gives scale.
 """
 
 from __future__ import annotations
@@ -14,6 +17,15 @@ from PySide6.QtCore import Qt
 from PySide6.QtWidgets import QLabel, QTabWidget, QVBoxLayout, QWidget
 
 _CMAP = "CET-D1"  # diverging: zero displacement is the neutral colour
+Z_EXAGGERATION = 10.0  # the 3D height is the displacement times this, on the x/y scale
+GRID_PX = 10  # the 3D grid's squares, frame pixels
+
+
+def surface_heights(crop: np.ndarray, roi_width: int) -> np.ndarray:
+    """3D heights of a (2, h, w) displacement crop, in scene units where the ROI's width is
+    2: the displacement in px on the same scale as x and y, times :data:`Z_EXAGGERATION`
+    (a fixed factor, never normalised per frame)."""
+    return np.asarray(crop, float) * (2.0 / max(int(roi_width), 1)) * Z_EXAGGERATION
 
 
 def gl_available() -> tuple[bool, str]:
@@ -58,6 +70,7 @@ class SurfacePlots(QWidget):
             self.bars.append(bar)
             self.plots.append((plot, line))
         self.section = self.graphics.addPlot(row=2, col=0, title="cross-section at cursor row")
+        self.section.setLabel("left", "px")
         self.section.addLegend(offset=(5, 5))
         self.section.setLabel("bottom", "x (px)")
         self.section.getAxis("left").enableAutoSIPrefix(False)
@@ -65,6 +78,7 @@ class SurfacePlots(QWidget):
         self.curve_dy = self.section.plot(pen=pg.mkPen("#42a5f5", width=1.5), name="dy")
         self.graphics.scene().sigMouseMoved.connect(self._on_mouse)
 
+        self.user_cursor = False  # the user moved the cross-section (else: the face's centre)
         self.gl_view = None
         ok, why = gl_available() if allow_gl else (False, "3D view disabled")
         if ok:
@@ -77,7 +91,17 @@ class SurfacePlots(QWidget):
     def _build_gl(self) -> None:
         import pyqtgraph.opengl as gl
 
+        page = QWidget()
+        box = QVBoxLayout(page)
+        box.setContentsMargins(0, 0, 0, 0)
+        self.gl_title = QLabel(
+            f"left: horizontal dx · right: vertical dy. Height = displacement x"
+            f"{Z_EXAGGERATION:g} on the x/y scale; grid squares {GRID_PX} px."
+        )
+        self.gl_title.setWordWrap(True)
+        box.addWidget(self.gl_title)
         self.gl_view = gl.GLViewWidget()
+        box.addWidget(self.gl_view, 1)
         self.gl_view.setCameraPosition(distance=5.0, elevation=35, azimuth=-60)
         self.gl_view.setBackgroundColor("k")
         # The horizontal (left) and vertical (right) surfaces side by side, in a unit box:
@@ -89,11 +113,18 @@ class SurfacePlots(QWidget):
             item.translate(offset, 0, 0)
             self.gl_view.addItem(item)
             self.gl_surfaces.append(item)
-        grid = gl.GLGridItem()
-        grid.setSize(4.6, 2.4)
-        grid.setSpacing(0.2, 0.2)
-        self.gl_view.addItem(grid)
-        self.tabs.addTab(self.gl_view, "3D")
+        self.gl_grid = gl.GLGridItem()
+        self.gl_grid.setSize(4.6, 2.4)
+        self.gl_grid.setSpacing(0.2, 0.2)
+        self.gl_view.addItem(self.gl_grid)
+        self.gl_labels = []
+        for offset, text in ((-1.15, "dx"), (1.15, "dy")):
+            label = gl.GLTextItem(
+                pos=(offset - 0.1, 1.2, 0.0), text=text, color=(255, 255, 255, 255)
+            )
+            self.gl_view.addItem(label)
+            self.gl_labels.append(label)
+        self.tabs.addTab(page, "3D")
 
     # ---- data --------------------------------------------------------------------------
     def set_field(self, field: np.ndarray | None, roi=None) -> None:
@@ -107,6 +138,8 @@ class SurfacePlots(QWidget):
             return
         h, w = field.shape[1:]
         x0, y0, x1, y1 = roi if roi is not None else (0, 0, w, h)
+        if not self.user_cursor or not (y0 <= self.cursor[1] < y1):
+            self.cursor = ((x0 + x1) // 2, (y0 + y1) // 2)  # the face's centre row
         for image, bar, comp in zip(self.images, self.bars, field, strict=True):
             # Only the ROI can be non-zero: show it where it sits in the frame.
             crop = comp[y0:y1, x0:x1]
@@ -129,12 +162,17 @@ class SurfacePlots(QWidget):
         h, w = crop.shape[1:]
         step = max(1, max(h, w) // 100)
         sub = crop[:, ::step, ::step]
-        v = float(np.max(np.abs(sub))) or 1e-3
+        v = float(np.max(np.abs(sub))) or 1e-3  # colours only: the heights are to scale
         xs = np.linspace(-1, 1, sub.shape[2])
         ys = np.linspace(-1, 1, sub.shape[1]) * (h / max(w, 1))
         cmap = pg.colormap.get(_CMAP)
-        for item, comp in zip(self.gl_surfaces, sub, strict=True):
-            z = comp.T / v * 0.6  # GLSurfacePlotItem indexes z[x, y]
+        heights = surface_heights(sub, w)
+        unit = GRID_PX * 2.0 / max(w, 1)
+        self.gl_grid.setSpacing(unit, unit)
+        for label in self.gl_labels:
+            label.setData(pos=(label.pos[0], float(ys.max()) + 0.15, 0.0))
+        for item, comp, height in zip(self.gl_surfaces, sub, heights, strict=True):
+            z = height.T  # GLSurfacePlotItem indexes z[x, y]
             colors = cmap.map((comp.T / v + 1) / 2, mode="float")[:, ::-1]
             # image rows grow downwards: flip y so the face is upright seen from above;
             # the item wants one RGBA row per vertex, in z's (x, y) order
@@ -153,6 +191,7 @@ class SurfacePlots(QWidget):
         for plot, _ in self.plots:
             if plot.sceneBoundingRect().contains(pos):
                 p = plot.vb.mapSceneToView(pos)
+                self.user_cursor = True
                 self.set_cursor(p.x(), p.y())
                 return
 
@@ -163,6 +202,7 @@ class SurfacePlots(QWidget):
         y = int(np.clip(self.cursor[1], 0, h - 1))
         for _, line in self.plots:
             line.setValue(y)
+        self.section.setTitle(f"cross-section at row {y}")
         x = np.arange(self.field.shape[2])
         self.curve_dx.setData(x, self.field[0, y])
         self.curve_dy.setData(x, self.field[1, y])

@@ -6,6 +6,8 @@ edited for the current parameters: playback shows those edited at the clip's rat
 
 Marks (one colour each): no face, low landmark confidence, hand corrections, high jitter.
 The widget paints from the project model and a dict of thumbnails; it holds no frames.
+Frames are laid out between a left and a right margin (:meth:`Timeline.set_margins`), so that
+frame ``t`` sits at the same screen column as in the curves below (one time axis).
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ class Timeline(QWidget):
         super().__init__(parent)
         self.project, self.stack = project, stack
         self._key_drag: tuple[int, int] | None = None  # (key frame, frame it is dragged to)
+        self.margins = (0.0, 0.0)  # px left and right of the frames (the curves' axis)
         self.thumbnails: dict[int, QPixmap] = {}
         self.jitter_frames = np.zeros(0, int)
         self.cache_source = None  # callable(n) -> (n,) bool of rendered frames
@@ -104,13 +107,28 @@ class Timeline(QWidget):
         return np.unique(np.concatenate(sets)) if sets else np.zeros(0, int)
 
     # ---- geometry ----------------------------------------------------------------------
+    def set_margins(self, left: float, right: float) -> None:
+        """Lay frames out ``left`` px from the left edge to ``right`` px from the right one
+        (the curves' data area, in a widget as wide as this one and aligned with it)."""
+        margins = (max(0.0, float(left)), max(0.0, float(right)))
+        if margins != self.margins:
+            self.margins = margins
+            self.update()
+
+    def _span(self) -> tuple[float, float]:
+        """The first column and the width of the frames' area."""
+        left, right = self.margins
+        return left, max(self.width() - left - right, 1.0)
+
     def _x(self, t: float) -> float:
         n = max(self.project.frame_count, 1)
-        return (t + 0.5) * self.width() / n
+        x0, w = self._span()
+        return x0 + (t + 0.5) * w / n
 
     def frame_at(self, x: float) -> int:
         n = max(self.project.frame_count, 1)
-        return int(np.clip(np.floor(x / max(self.width(), 1) * n), 0, n - 1))
+        x0, w = self._span()
+        return int(np.clip(np.floor((x - x0) / w * n), 0, n - 1))
 
     def key_at(self, x: float, y: float) -> int | None:
         """The key frame whose diamond is under ``(x, y)`` (widget pixels), or None."""
@@ -165,8 +183,9 @@ class Timeline(QWidget):
         # In/out range: dim what is outside it.
         x_in, x_out = self._x(p.in_point - 0.5), self._x(p.out_point + 0.5)
         shade = QColor(0, 0, 0, 140)
-        painter.fillRect(QRectF(0, RULER_H, x_in, THUMB_H), shade)
-        painter.fillRect(QRectF(x_out, RULER_H, w - x_out, THUMB_H), shade)
+        x0, span = self._span()
+        painter.fillRect(QRectF(x0, RULER_H, x_in - x0, THUMB_H), shade)
+        painter.fillRect(QRectF(x_out, RULER_H, x0 + span - x_out, THUMB_H), shade)
         painter.setPen(QPen(QColor("#ffeb3b"), 2))
         painter.drawLine(int(x_in), RULER_H, int(x_in), RULER_H + THUMB_H)
         painter.drawLine(int(x_out), RULER_H, int(x_out), RULER_H + THUMB_H)
@@ -217,7 +236,7 @@ class Timeline(QWidget):
         fps = float(self.project.info.fps) if self.project.info else 25.0
         # A tick every second, labelled every few seconds so labels never collide.
         seconds = n / fps
-        step = max(1, int(np.ceil(seconds / max(w / 60, 1))))
+        step = max(1, int(np.ceil(seconds / max(self._span()[1] / 60, 1))))
         for s in range(0, int(seconds) + 1, step):
             x = self._x(s * fps - 0.5)
             painter.drawLine(int(x), RULER_H - 4, int(x), RULER_H)
@@ -229,15 +248,19 @@ class Timeline(QWidget):
         keys = np.array(sorted(self.thumbnails))
         any_thumb = self.thumbnails[int(keys[0])]
         tw = THUMB_H * any_thumb.width() / max(any_thumb.height(), 1)
-        for i in range(int(np.ceil(w / tw))):
+        x0, span = self._span()
+        painter.save()
+        painter.setClipRect(QRectF(x0, RULER_H, span, THUMB_H))
+        for i in range(int(np.ceil(span / tw))):
             # The thumbnail nearest the slot's centre frame (they arrive as analysis runs).
-            t = self.frame_at((i + 0.5) * tw)
+            t = self.frame_at(x0 + (i + 0.5) * tw)
             k = int(keys[np.argmin(np.abs(keys - t))])
             painter.drawPixmap(
-                QRectF(i * tw, RULER_H, tw, THUMB_H),
+                QRectF(x0 + i * tw, RULER_H, tw, THUMB_H),
                 self.thumbnails[k],
                 QRectF(self.thumbnails[k].rect()),
             )
+        painter.restore()
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
