@@ -107,6 +107,7 @@ class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, QM
         self.curves = ClipCurves(p)
         self._docks()
         self._queue_dock()
+        self._place_queue_dock()
         self.actions = actions.install(self)
         actions.name_undo_steps(self.actions, self.session.undo)
         self._status_bar()
@@ -145,21 +146,37 @@ class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, QM
                   self.edit_panel):  # fmt: skip
             box.addWidget(w)
         box.addStretch(1)
-        controls_dock = self._dock("Controls", controls, right, scroll=True)
-        controls.setMinimumWidth(400)
-        surfaces_dock = self._dock("Surfaces", self.surfaces, Qt.DockWidgetArea.LeftDockWidgetArea)
+        self.controls_dock = self._dock("Controls", controls, right, scroll=True)
+        controls.setMinimumWidth(360)
+        self.surfaces_dock = self._dock("Surfaces", self.surfaces,
+                                        Qt.DockWidgetArea.LeftDockWidgetArea)  # fmt: skip
         bottom = QWidget()
         col = QVBoxLayout(bottom)
         col.setContentsMargins(2, 2, 2, 2)
         col.addWidget(self.timeline)
-        self.curves.setMinimumHeight(160)
+        self.curves.setMinimumHeight(120)
         self.curves.setMaximumHeight(240)
         col.addWidget(self.curves, 1)
         self.curves.span_changed.connect(self.timeline.set_margins)  # one time axis
         bottom.setMaximumHeight(340)
-        timeline_dock = self._dock("Timeline", bottom, Qt.DockWidgetArea.BottomDockWidgetArea)
-        self.resizeDocks([controls_dock, surfaces_dock], [430, 380], Qt.Orientation.Horizontal)
-        self.resizeDocks([timeline_dock], [300], Qt.Orientation.Vertical)
+        self.timeline_dock = self._dock("Timeline", bottom, Qt.DockWidgetArea.BottomDockWidgetArea)
+
+    def _place_queue_dock(self) -> None:
+        """The render queue shares the left area with the Surfaces (a tab) and stays hidden
+        until a job is queued: it must not take the viewer's space."""
+        self.tabifyDockWidget(self.surfaces_dock, self.queue_dock)
+        self.queue_dock.hide()
+        self.render_queue.added.connect(lambda _row: self.queue_dock.raise_())
+
+    def _size_docks(self) -> None:
+        """Dock sizes for the window's size: the side panels and the timeline take what
+        they need and the viewer gets the rest (at 1280x720 too)."""
+        w, h = self.width(), self.height()
+        side = int(min(380, max(260, 0.22 * w)))
+        self.resizeDocks([self.controls_dock, self.surfaces_dock], [420, side],
+                         Qt.Orientation.Horizontal)  # fmt: skip
+        self.resizeDocks([self.timeline_dock], [int(min(300, max(190, 0.3 * h)))],
+                         Qt.Orientation.Vertical)  # fmt: skip
 
     def _status_bar(self) -> None:
         bar = self.statusBar()
@@ -418,11 +435,36 @@ class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, QM
             if default:
                 self.resize(*DEFAULT_SIZE)
             return
+        # The window manager's frame around the window: known once it is shown, else a
+        # typical title bar and border.
+        frame, inner = self.frameGeometry(), self.geometry()
+        deco_w, deco_h = frame.width() - inner.width(), frame.height() - inner.height()
+        if not self.isVisible() or deco_h <= 0:
+            deco_w, deco_h = 10, 36
         w, h = DEFAULT_SIZE if default else (self.width(), self.height())
-        w, h = min(w, avail.width() - 20), min(h, avail.height() - 40)
+        w, h = min(w, avail.width() - deco_w - 10), min(h, avail.height() - deco_h - 4)
         self.resize(w, h)
         if default or not avail.contains(self.frameGeometry()):
-            self.move(avail.x() + (avail.width() - w) // 2, avail.y() + (avail.height() - h) // 2)
+            self.move(avail.x() + (avail.width() - w - deco_w) // 2,
+                      avail.y() + (avail.height() - h - deco_h) // 2)  # fmt: skip
+        if default:
+            self._default_fit = self.size()
+            self._size_docks()
+
+    def showEvent(self, event) -> None:  # noqa: N802 (Qt API)
+        super().showEvent(event)
+        if not getattr(self, "_refit_done", False):
+            # The real frame is known once the window manager has framed the window.
+            self._refit_done = True
+            timer = QTimer(self, singleShot=True, interval=400)  # dies with the window
+            timer.timeout.connect(self._refit)
+            timer.start()
+
+    def _refit(self) -> None:
+        """Once framed: keep the default-sized window inside the screen with its real frame
+        (a size the user or a restored session chose is left alone)."""
+        if self.size() == getattr(self, "_default_fit", None):
+            self._fit_to_screen(default=False)
 
     def _panels_menu(self) -> None:
         """View > Panels (show/hide each dock) and View > Reset layout."""
@@ -438,7 +480,8 @@ class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, QM
     def reset_layout(self) -> None:
         self.restoreState(self._default_state)
         for dock in self.findChildren(QDockWidget):
-            dock.show()
+            dock.setVisible(dock is not self.queue_dock or bool(self.render_queue.entries))
+        self.surfaces_dock.raise_()
         self._fit_to_screen(default=True)
 
     def autosave_now(self) -> None:

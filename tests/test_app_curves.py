@@ -65,7 +65,7 @@ def test_value_axes_keep_small_wiggles_small(qtbot, window):  # noqa: F811
     high = curves.plot_items["jitter"].vb.viewRange()[1]
     assert high[1] / low[1] > 15
     ticks = curves.plot_items["jitter"].getAxis("left")._tickLevels[0]
-    assert [t for t, _ in ticks] == [0.0, 20.0]
+    assert ticks == [(0.0, ""), (20.0, "20")]
 
 
 def test_3d_heights_are_to_scale_and_the_section_starts_on_the_face(qtbot):

@@ -17,6 +17,7 @@ from PySide6.QtWidgets import (
     QLabel,
     QPushButton,
     QRadioButton,
+    QSizePolicy,
     QSpinBox,
     QStackedWidget,
     QVBoxLayout,
@@ -87,6 +88,12 @@ class ModePanel(QWidget):
         i = MODES.index(mode)
         self.buttons.button(i).setChecked(True)
         self.pages.setCurrentIndex(i)
+        # The stack is as tall as the shown page (not the tallest), so the panels below
+        # follow it closely instead of after a gap.
+        for j in range(self.pages.count()):
+            policy = QSizePolicy.Policy.Preferred if j == i else QSizePolicy.Policy.Ignored
+            self.pages.widget(j).setSizePolicy(QSizePolicy.Policy.Preferred, policy)
+        self.pages.adjustSize()
         self._refresh_files()
 
     def _param(self, mode: str, name: str):

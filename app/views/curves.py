@@ -5,7 +5,7 @@ They share the time axis with the timeline: frame ``t`` is at the same screen co
 both (the x range is fixed to the clip, ``[-0.5, T - 0.5]``, and :attr:`ClipCurves.span_changed`
 tells the timeline how far the plots' data area is from this widget's left and right edges). Each plot has its title
 and unit inside it (no rotated label to collide with the ticks), two ticks on its value
-axis (0 and the top), and a value range that never shrinks below a floor, so a 0.2 px
+axis (0 and a labelled top), and a value range that never shrinks below a floor, so a 0.2 px
 jitter stays a small wiggle instead of filling the plot like a 20 px one.
 """
 
@@ -152,9 +152,10 @@ class ClipCurves(pg.GraphicsLayoutWidget):
         top = nice_top(np.asarray(y, float), floor)
         self.tops[name] = top
         plot = self.plot_items[name]
-        plot.setYRange(0, top, padding=0.04)
-        text = f"{top:g}"
-        plot.getAxis("left").setTicks([[(0.0, "0"), (top, text)], []])
+        # The top is labelled a little below the plot's edge; 0 (the bottom) is a tick
+        # without text, so stacked plots' labels never run into each other.
+        plot.setYRange(0, top / 0.8, padding=0)
+        plot.getAxis("left").setTicks([[(0.0, ""), (top, f"{top:g}")], []])
 
     def _on_frame(self, t: int) -> None:
         for line in self.lines:
