@@ -39,6 +39,7 @@ ACTIONS = (
     ("&Edit", "copy_next", "Copy landmarks from &next frame", "Ctrl+]", "copy_next"),
     ("&Edit", "revert", "Re&vert frame", "Ctrl+R", "revert_frame"),
     ("&Edit", "forehead", "&Forehead mode", "F", "toggle_forehead"),
+    ("&Edit", "face_box", "Draw face &box (a face the analysis missed)", "B", "draw_face_box"),
     ("&Play", "play", "Play / pause", "Space", "toggle_play"),
     ("&Play", "shuttle_back", "Shuttle backwards", "J", "shuttle_back"),
     ("&Play", "shuttle_stop", "Stop", "K", "shuttle_stop"),

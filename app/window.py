@@ -29,6 +29,7 @@ from app.views.curves import ClipCurves
 from app.views.surfaces import SurfacePlots
 from app.views.timeline import Timeline
 from app.views.viewer import FrameViewer
+from app.window_faces import FaceBoxActions
 from app.window_files import IMAGE_EXT, VIDEO_EXT, FileActions
 from app.window_playback import PlaybackWiring
 from app.window_queue import QueueActions
@@ -80,7 +81,8 @@ def _chosen_track(faces: dict, points: np.ndarray) -> int | None:
     return best
 
 
-class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, QMainWindow):
+class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, FaceBoxActions,
+                 QMainWindow):  # fmt: skip
     """TSSW Studio's window. ``quiet=True`` collects messages in ``self.messages`` instead
     of showing modal boxes (for tests and scripted runs)."""
 
@@ -114,6 +116,7 @@ class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, QM
         self._wire()
         self._wire_files()
         self._wire_playback()
+        self._wire_face_box()
         # Each window autosaves to its own locked file, AUTOSAVE_DELAY_MS after the last
         # change (debounced: a slider drag writes once, when the user lets go).
         self.autosaver = files.Autosave()

@@ -19,6 +19,7 @@ from PySide6.QtWidgets import (
     QLabel,
 )
 
+from app.views.face_box import BoxDrawer
 from app.views.faces import FacesOverlay
 from app.views.overlays import make_overlays
 
@@ -118,6 +119,9 @@ class FrameViewer(QGraphicsView):
         self.overlays["lattice"].setVisible(False)
         self.faces = FacesOverlay()
         scene.addItem(self.faces)
+        # A drag draws a face box instead of panning while box mode is on (a frame with no
+        # face found, or Edit > Draw face box).
+        self.box = BoxDrawer(scene, self)
         # What the mode lacks, over the frame ("Drop a face photo here or click to choose").
         self.notice = QLabel(self)
         self.notice.setObjectName("viewer_notice")
@@ -260,7 +264,33 @@ class FrameViewer(QGraphicsView):
         if self.fitting and self._fitted_size != (self.viewport().size(), self._size):
             self.fit()
 
+    def set_box_mode(self, on: bool) -> None:
+        """While on, a left-button drag draws a face box (``box.drawn``)."""
+        self.box.active = bool(on)
+        if not on:
+            self.box.start = None
+        cursor = Qt.CursorShape.CrossCursor if on else Qt.CursorShape.OpenHandCursor
+        self.viewport().setCursor(cursor)
+
+    def mouseMoveEvent(self, event) -> None:  # noqa: N802
+        if self.box.drawing:
+            self.box.move(self.mapToScene(event.position().toPoint()))
+            event.accept()
+            return
+        super().mouseMoveEvent(event)
+
+    def mouseReleaseEvent(self, event) -> None:  # noqa: N802
+        if self.box.drawing and event.button() == Qt.MouseButton.LeftButton:
+            self.box.release(self.mapToScene(event.position().toPoint()))
+            event.accept()
+            return
+        super().mouseReleaseEvent(event)
+
     def mousePressEvent(self, event) -> None:  # noqa: N802
+        if self.box.active and event.button() == Qt.MouseButton.LeftButton:
+            self.box.press(self.mapToScene(event.position().toPoint()))
+            event.accept()
+            return
         if self.forehead_mode and event.button() == Qt.MouseButton.LeftButton:
             pos = self.mapToScene(event.position().toPoint())
             item = self.overlays["forehead"]
