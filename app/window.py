@@ -504,6 +504,7 @@ class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, Fa
         s.setValue("geometry", self.saveGeometry())
         s.setValue("window_state", self.saveState())
         self.session.close()
+        self.mode_panel.wait_thumbnails()
         self.render_queue.shutdown()
         self.autosaver.close()  # a clean exit: nothing to recover
         super().closeEvent(event)

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import os
 
-from PySide6.QtCore import Signal
-from PySide6.QtGui import QUndoStack
+from PySide6.QtCore import Qt, Signal
+from PySide6.QtGui import QPixmap, QUndoStack
 from PySide6.QtWidgets import (
     QButtonGroup,
     QCheckBox,
@@ -27,8 +27,11 @@ from PySide6.QtWidgets import (
 from app.panels._binding import bind, bind_choice, labeled_slider
 from app.project import undo_params
 from app.project.model import MODES, Project
+from app.views.viewer import to_pixmap
 from tssw.modes.shape import CONTROLS as SHAPE_CONTROLS
 from tssw.modes.shape import RANGE as SHAPE_RANGE
+
+THUMB = 96  # px, the face thumbnails of the template and the source (app.workers.face_thumb)
 
 LABELS = {
     "expression": "Expression",
@@ -61,6 +64,9 @@ class ModePanel(QWidget):
     def __init__(self, project: Project, stack: QUndoStack, parent=None) -> None:
         super().__init__(parent)
         self.project, self.stack = project, stack
+        self._thumb_paths: dict[str, str | None] = {}
+        self.thumb_workers: set = set()
+        self.thumb_faces: dict[str, bool] = {}  # kind -> a face was found (for the caption)
         layout = QVBoxLayout(self)
         picker = QGridLayout()  # 3 a row: five labels do not fit one row of the dock
         self.buttons = QButtonGroup(self)
@@ -163,12 +169,9 @@ class ModePanel(QWidget):
     def _page_makeup(self) -> QWidget:
         page = QWidget()
         form = QFormLayout(page)
-        self.template_label = QLabel()
-        self.template_label.setWordWrap(True)
         choose = QPushButton("Choose template photo...")
         choose.clicked.connect(self.choose_template)
-        form.addRow("template", self.template_label)
-        form.addRow("", choose)
+        form.addRow("template", self._file_row("template", choose))
         self._slider(form, "makeup", "detail", "skin detail", 0.0, 1.0)
         self._slider(form, "makeup", "colour", "colour", 0.0, 1.0)
         self._slider(form, "makeup", "smooth", "smoothing (skin-only)", 0.0, 1.0)
@@ -184,12 +187,9 @@ class ModePanel(QWidget):
     def _page_replacement(self) -> QWidget:
         page = QWidget()
         form = QFormLayout(page)
-        self.source_label = QLabel()
-        self.source_label.setWordWrap(True)
         choose = QPushButton("Choose source clip...")
         choose.clicked.connect(self.choose_source)
-        form.addRow("source", self.source_label)
-        form.addRow("", choose)
+        form.addRow("source", self._file_row("source", choose))
         offset = QSpinBox()
         offset.setObjectName("replacement_offset")
         offset.setRange(-100000, 100000)
@@ -227,11 +227,82 @@ class ModePanel(QWidget):
             subset.setCurrentIndex(i)
             subset.blockSignals(False)
 
+    # ---- the template photo and the source clip, with their faces as thumbnails ---------
+    def _file_row(self, kind: str, choose: QPushButton) -> QWidget:
+        row = QWidget()
+        box = QHBoxLayout(row)
+        box.setContentsMargins(0, 0, 0, 0)
+        thumb = QLabel()
+        thumb.setObjectName(f"{kind}_thumbnail")
+        thumb.setFixedSize(THUMB + 4, THUMB + 4)
+        thumb.setAlignment(Qt.AlignmentFlag.AlignCenter)
+        thumb.setStyleSheet("QLabel { background: #202124; border: 1px solid #555; }")
+        col = QVBoxLayout()
+        label = QLabel()
+        label.setObjectName(f"{kind}_label")
+        label.setWordWrap(True)
+        col.addWidget(label)
+        col.addWidget(choose)
+        col.addStretch(1)
+        box.addWidget(thumb)
+        box.addLayout(col, 1)
+        setattr(self, f"{kind}_label", label)
+        setattr(self, f"{kind}_thumb", thumb)
+        self._thumb_paths[kind] = None
+        return row
+
     def _refresh_files(self) -> None:
         t = self._param("makeup", "template")
         s = self._param("replacement", "source")
-        self.template_label.setText(os.path.basename(t) if t else "none: drop a face photo")
-        self.source_label.setText(os.path.basename(s) if s else "none: drop a video")
+        for kind, path in (("template", t), ("source", s)):
+            if path != self._thumb_paths[kind]:
+                self._thumb_paths[kind] = path
+                self.thumb_faces.pop(kind, None)
+                self._load_thumbnail(kind, path)
+            self._caption(kind, path)
+
+    def _caption(self, kind: str, path: str) -> None:
+        label = getattr(self, f"{kind}_label")
+        if not path:
+            label.setText("none: drop a face photo" if kind == "template" else "none: drop a video")
+            return
+        name = os.path.basename(path)
+        no_face = self.thumb_faces.get(kind) is False
+        label.setText(f"{name}\n(no face found in it)" if no_face else name)
+
+    def wait_thumbnails(self, timeout_ms: int = 10_000) -> None:
+        """Let running thumbnail workers finish (the window is closing)."""
+        from app.workers.threads import wait_for
+
+        for worker in list(self.thumb_workers):
+            wait_for(worker, timeout_ms)
+
+    def _load_thumbnail(self, kind: str, path: str) -> None:
+        thumb = getattr(self, f"{kind}_thumb")
+        thumb.setPixmap(QPixmap())
+        thumb.setText("none" if not path else "finding\nthe face...")
+        thumb.setToolTip("")
+        if path:
+            from app.workers import face_thumb
+            from app.workers.threads import start_generator
+
+            worker = start_generator(face_thumb.thumbnail, kind, path,
+                                     on_yield=self._thumbnail_ready)  # fmt: skip
+            self.thumb_workers.add(worker)
+            worker.finished.connect(lambda w=worker: self.thumb_workers.discard(w))
+
+    def _thumbnail_ready(self, item) -> None:
+        kind, path, crop, found = item
+        if path != self._thumb_paths.get(kind):
+            return  # another file was chosen meanwhile
+        thumb = getattr(self, f"{kind}_thumb")
+        if crop is None:
+            thumb.setText("cannot\nread")
+            return
+        thumb.setPixmap(to_pixmap(crop))
+        thumb.setToolTip(path)
+        self.thumb_faces[kind] = bool(found)
+        self._caption(kind, path)
 
     def choose_template(self) -> None:
         path, _ = QFileDialog.getOpenFileName(
