@@ -57,7 +57,7 @@ def test_value_axes_keep_small_wiggles_small(qtbot, window):  # noqa: F811
     curves.values["jitter"] = np.full(50, 0.2)
     curves.values["jitter"][::2] = 0.0
     curves._redraw("jitter")
-    assert curves.tops["jitter"] == 1.0  # the floor: 0.2 px fills a fifth of the plot
+    assert curves.tops["jitter"] == 0.5  # the floor: 0.2 px fills 2/5 of the value axis
     low = curves.plot_items["jitter"].vb.viewRange()[1]
     curves.values["jitter"] = np.linspace(0, 17.0, 50)
     curves._redraw("jitter")

@@ -20,9 +20,9 @@ from app.project.model import Project
 
 # (name, title, unit, colour, floor of the value axis' top)
 CURVES = (
-    ("speed", "landmark speed", "px/frame", "#66bb6a", 2.0),
-    ("jitter", "warp jitter", "px", "#ab47bc", 1.0),
-    ("residual", "fit residual", "px", "#ffa726", 1.0),
+    ("speed", "landmark speed", "px/frame", "#66bb6a", 1.0),
+    ("jitter", "warp jitter", "px", "#ab47bc", 0.5),
+    ("residual", "fit residual", "px", "#ffa726", 0.5),
     ("cg", "CG iterations", "", "#42a5f5", 10.0),
 )
 AXIS_W = 46  # px, the value axis of every plot (equal, so the data areas line up)

@@ -17,8 +17,9 @@ from PySide6.QtCore import Qt
 from PySide6.QtWidgets import QLabel, QTabWidget, QVBoxLayout, QWidget
 
 _CMAP = "CET-D1"  # diverging: zero displacement is the neutral colour
-Z_EXAGGERATION = 10.0  # the 3D height is the displacement times this, on the x/y scale
+Z_EXAGGERATION = 20.0  # the 3D height is the displacement times this, on the x/y scale
 GRID_PX = 10  # the 3D grid's squares, frame pixels
+COLOUR_PX = 2.0  # the 3D colours saturate at this displacement (fixed too, never per frame)
 
 
 def surface_heights(crop: np.ndarray, roi_width: int) -> np.ndarray:
@@ -95,14 +96,14 @@ class SurfacePlots(QWidget):
         box = QVBoxLayout(page)
         box.setContentsMargins(0, 0, 0, 0)
         self.gl_title = QLabel(
-            f"left: horizontal dx · right: vertical dy. Height = displacement x"
-            f"{Z_EXAGGERATION:g} on the x/y scale; grid squares {GRID_PX} px."
+            f"Height: displacement x{Z_EXAGGERATION:g} on the x/y scale · colour "
+            f"±{COLOUR_PX:g} px · grid {GRID_PX} px"
         )
         self.gl_title.setWordWrap(True)
         box.addWidget(self.gl_title)
         self.gl_view = gl.GLViewWidget()
         box.addWidget(self.gl_view, 1)
-        self.gl_view.setCameraPosition(distance=5.0, elevation=35, azimuth=-60)
+        self.gl_view.setCameraPosition(distance=4.2, elevation=32, azimuth=-70)
         self.gl_view.setBackgroundColor("k")
         # The horizontal (left) and vertical (right) surfaces side by side, in a unit box:
         # ROI width maps to 2 scene units, the larger |displacement| to 0.6.
@@ -162,7 +163,7 @@ class SurfacePlots(QWidget):
         h, w = crop.shape[1:]
         step = max(1, max(h, w) // 100)
         sub = crop[:, ::step, ::step]
-        v = float(np.max(np.abs(sub))) or 1e-3  # colours only: the heights are to scale
+        v = COLOUR_PX  # a fixed colour scale, like the heights
         xs = np.linspace(-1, 1, sub.shape[2])
         ys = np.linspace(-1, 1, sub.shape[1]) * (h / max(w, 1))
         cmap = pg.colormap.get(_CMAP)
@@ -173,7 +174,7 @@ class SurfacePlots(QWidget):
             label.setData(pos=(label.pos[0], float(ys.max()) + 0.15, 0.0))
         for item, comp, height in zip(self.gl_surfaces, sub, heights, strict=True):
             z = height.T  # GLSurfacePlotItem indexes z[x, y]
-            colors = cmap.map((comp.T / v + 1) / 2, mode="float")[:, ::-1]
+            colors = cmap.map(np.clip((comp.T / v + 1) / 2, 0, 1), mode="float")[:, ::-1]
             # image rows grow downwards: flip y so the face is upright seen from above;
             # the item wants one RGBA row per vertex, in z's (x, y) order
             item.setData(
