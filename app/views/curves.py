@@ -78,7 +78,7 @@ class ClipCurves(pg.GraphicsLayoutWidget):
                 plot.getAxis("bottom").setHeight(22)
             label = f"{title} ({unit})" if unit else title
             plot.setToolTip(label)
-            text = pg.TextItem(label, color=colour, anchor=(0, 0))
+            text = pg.TextItem(label, color=colour, anchor=(0, 0), fill=(0, 0, 0, 170))
             text.setParentItem(plot.vb)  # fixed in the plot's corner, not in data space
             text.setPos(6, 0)
             self.items[name] = plot.plot(pen=pg.mkPen(colour, width=1.2), connect="finite")
