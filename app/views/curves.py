@@ -64,6 +64,9 @@ class ClipCurves(pg.GraphicsLayoutWidget):
             plot = self.addPlot(row=row, col=0)
             plot.setMenuEnabled(False)
             plot.setMouseEnabled(x=False, y=False)
+            # Ranges are set here, never by pyqtgraph's auto-range: x is the clip (linked
+            # plots would otherwise pull each other off the timeline's axis), y the floor.
+            plot.enableAutoRange(x=False, y=False)
             plot.hideButtons()
             left = plot.getAxis("left")
             left.setWidth(AXIS_W)
