@@ -25,6 +25,11 @@ def test_curves_share_the_timeline_axis_and_have_clear_labels(qtbot, window):  #
     wait_open(qtbot, win)
     p, tl, curves = win.project, win.timeline, win.curves
     n = p.frame_count
+    for name in curves.values:  # data in every plot: no auto-range moves the time axis
+        curves.values[name] = np.linspace(0.0, 3.0, n)
+        curves._redraw(name)
+    for plot in curves.plot_items.values():
+        assert plot.vb.viewRange()[0] == [-0.5, n - 0.5]
     for size in ((1400, 900), (1100, 760)):
         win.resize(*size)
         qtbot.wait(50)
