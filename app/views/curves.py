@@ -126,6 +126,10 @@ class ClipCurves(pg.GraphicsLayoutWidget):
         n = self.project.frame_count
         self.values = {name: np.full(n, np.nan) for name, *_ in CURVES}
         self.plots.setXRange(-0.5, max(n, 1) - 0.5, padding=0)
+        # Frame numbers are whole: ticks every 1, 2 or 5 times a power of ten frames.
+        major = max(1.0, nice_top(np.array([n / 8.0]), 1.0))
+        bottom = self.plot_items[CURVES[-1][0]].getAxis("bottom")
+        bottom.setTickSpacing(levels=[(major, 0.0)])
         for name in self.items:
             self._redraw(name)
 
