@@ -8,7 +8,6 @@ import os
 import numpy as np
 from PySide6.QtCore import QByteArray, Qt, QTimer
 from PySide6.QtWidgets import (
-    QApplication,
     QDockWidget,
     QLabel,
     QMainWindow,
@@ -29,7 +28,9 @@ from app.views.curves import ClipCurves
 from app.views.surfaces import SurfacePlots
 from app.views.timeline import Timeline
 from app.views.viewer import FrameViewer
+from app.window_faces import FaceBoxActions
 from app.window_files import IMAGE_EXT, VIDEO_EXT, FileActions
+from app.window_layout import DEFAULT_SIZE, LayoutActions
 from app.window_playback import PlaybackWiring
 from app.window_queue import QueueActions
 from app.window_transport import TransportActions
@@ -37,7 +38,7 @@ from app.workers.playback import Playback
 from app.workers.session import Session
 from tssw.errors import TsswError
 
-__all__ = ["IMAGE_EXT", "VIDEO_EXT", "MainWindow"]
+__all__ = ["DEFAULT_SIZE", "IMAGE_EXT", "VIDEO_EXT", "MainWindow"]
 
 
 # Python's cyclic GC runs in whichever thread happens to allocate; collecting a Qt wrapper
@@ -56,7 +57,6 @@ def _collect_garbage_on_the_gui_thread() -> None:
 
 
 AUTOSAVE_DELAY_MS = 3000
-DEFAULT_SIZE = (1500, 950)
 
 
 def timecode(t: int, fps) -> str:
@@ -80,7 +80,8 @@ def _chosen_track(faces: dict, points: np.ndarray) -> int | None:
     return best
 
 
-class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, QMainWindow):
+class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, FaceBoxActions,
+                 LayoutActions, QMainWindow):  # fmt: skip
     """TSSW Studio's window. ``quiet=True`` collects messages in ``self.messages`` instead
     of showing modal boxes (for tests and scripted runs)."""
 
@@ -97,21 +98,24 @@ class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, QM
 
         self.viewer = FrameViewer()
         self.setCentralWidget(self.viewer)
-        self.mode_panel = ModePanel(p)
-        self.keyframe_panel = KeyframePanel(p)
-        self.solver_panel = SolverPanel(p)
+        self.mode_panel = ModePanel(p, self.session.undo)
+        self.keyframe_panel = KeyframePanel(p, self.session.undo)
+        self.solver_panel = SolverPanel(p, self.session.undo)
         self.view_panel = ViewPanel()
         self.edit_panel = EditingPanel(p)
         self.surfaces = SurfacePlots(allow_gl=allow_gl)
-        self.timeline = Timeline(p)
+        self.timeline = Timeline(p, self.session.undo)
         self.curves = ClipCurves(p)
         self._docks()
         self._queue_dock()
+        self._place_queue_dock()
         self.actions = actions.install(self)
+        actions.name_undo_steps(self.actions, self.session.undo)
         self._status_bar()
         self._wire()
         self._wire_files()
         self._wire_playback()
+        self._wire_face_box()
         # Each window autosaves to its own locked file, AUTOSAVE_DELAY_MS after the last
         # change (debounced: a slider drag writes once, when the user lets go).
         self.autosaver = files.Autosave()
@@ -144,20 +148,20 @@ class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, QM
                   self.edit_panel):  # fmt: skip
             box.addWidget(w)
         box.addStretch(1)
-        controls_dock = self._dock("Controls", controls, right, scroll=True)
-        controls.setMinimumWidth(400)
-        surfaces_dock = self._dock("Surfaces", self.surfaces, Qt.DockWidgetArea.LeftDockWidgetArea)
+        self.controls_dock = self._dock("Controls", controls, right, scroll=True)
+        controls.setMinimumWidth(360)
+        self.surfaces_dock = self._dock("Surfaces", self.surfaces,
+                                        Qt.DockWidgetArea.LeftDockWidgetArea)  # fmt: skip
         bottom = QWidget()
         col = QVBoxLayout(bottom)
         col.setContentsMargins(2, 2, 2, 2)
         col.addWidget(self.timeline)
-        self.curves.setMinimumHeight(160)
+        self.curves.setMinimumHeight(120)
         self.curves.setMaximumHeight(240)
         col.addWidget(self.curves, 1)
+        self.curves.span_changed.connect(self.timeline.set_margins)  # one time axis
         bottom.setMaximumHeight(340)
-        timeline_dock = self._dock("Timeline", bottom, Qt.DockWidgetArea.BottomDockWidgetArea)
-        self.resizeDocks([controls_dock, surfaces_dock], [430, 380], Qt.Orientation.Horizontal)
-        self.resizeDocks([timeline_dock], [300], Qt.Orientation.Vertical)
+        self.timeline_dock = self._dock("Timeline", bottom, Qt.DockWidgetArea.BottomDockWidgetArea)
 
     def _status_bar(self) -> None:
         bar = self.statusBar()
@@ -407,21 +411,6 @@ class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, QM
         if isinstance(state, QByteArray):
             self.restoreState(state)
 
-    def _fit_to_screen(self, default: bool) -> None:
-        """The default 1500x950, or less on a smaller screen: never beyond the available
-        geometry (at 1280x720 the controls and the timeline were off-screen)."""
-        screen = self.screen() or QApplication.primaryScreen()
-        avail = screen.availableGeometry() if screen is not None else None
-        if avail is None or avail.width() <= 0:
-            if default:
-                self.resize(*DEFAULT_SIZE)
-            return
-        w, h = DEFAULT_SIZE if default else (self.width(), self.height())
-        w, h = min(w, avail.width() - 20), min(h, avail.height() - 40)
-        self.resize(w, h)
-        if default or not avail.contains(self.frameGeometry()):
-            self.move(avail.x() + (avail.width() - w) // 2, avail.y() + (avail.height() - h) // 2)
-
     def _panels_menu(self) -> None:
         """View > Panels (show/hide each dock) and View > Reset layout."""
         view = next(a.menu() for a in self.menuBar().actions() if a.text() == "&View")
@@ -432,12 +421,6 @@ class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, QM
         reset = view.addAction("&Reset layout")
         reset.triggered.connect(self.reset_layout)
         self.actions["reset_layout"] = reset
-
-    def reset_layout(self) -> None:
-        self.restoreState(self._default_state)
-        for dock in self.findChildren(QDockWidget):
-            dock.show()
-        self._fit_to_screen(default=True)
 
     def autosave_now(self) -> None:
         """Write this window's recovery file now (when there are unsaved changes)."""
@@ -456,6 +439,7 @@ class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, QM
         s.setValue("geometry", self.saveGeometry())
         s.setValue("window_state", self.saveState())
         self.session.close()
+        self.mode_panel.wait_thumbnails()
         self.render_queue.shutdown()
         self.autosaver.close()  # a clean exit: nothing to recover
         super().closeEvent(event)
