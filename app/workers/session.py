@@ -7,6 +7,7 @@ here: it all happens in :mod:`app.workers.engine` / :mod:`app.workers.analysis` 
 
 from __future__ import annotations
 
+import contextlib
 import threading
 import time
 
@@ -341,8 +342,11 @@ class Session(QObject):
             # Abandon the old run without waiting for it (it stops at its next frame);
             # its remaining messages are no longer wanted.
             old, self.warp_worker = self.warp_worker, None
-            old.yielded.disconnect()
-            old.finished.disconnect()
+            for sig in (old.yielded, old.finished, old.errored):
+                # an error of the abandoned run, after the window closed, reached a deleted
+                # status signal ("Signal source has been deleted")
+                with contextlib.suppress(RuntimeError, TypeError):
+                    sig.disconnect()
             old.quit()
         spec = self.spec()
         info = self.project.info
