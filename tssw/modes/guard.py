@@ -247,6 +247,16 @@ def jacobian_det(field: np.ndarray) -> np.ndarray:
     return (1 + dfx_dx) * (1 + dfy_dy) - dfx_dy * dfy_dx
 
 
+def transfer_region(P: np.ndarray) -> np.ndarray:
+    """Outline (M, 2) of the face a transfer mode composites, from its (68 + F, 2) targets:
+    the jaw and the forehead rows (or the lifted brows, :func:`blending.face_outline`)."""
+    from tssw.modes.blending import face_outline
+
+    forehead = P[68:75] if len(P) >= 75 else None
+    out = face_outline(P[:68], forehead)
+    return out[np.isfinite(out).all(axis=1)]
+
+
 class FoldGuard:
     """Per-frame limiter of a mode's targets, with a report of what it did.
 
@@ -297,15 +307,18 @@ class FoldGuard:
             s, det = 0.0, 1.0
         return s, det
 
-    def local_scale(self, S, P, movable=None, anchor=None) -> tuple[np.ndarray, float]:
+    def local_scale(self, S, P, movable=None, anchor=None, within=None):
         """Per-row scales (K,) for a transfer: only the points near a fold give way.
 
         A row with scale ``w`` gets the target ``A + w (P - A)``, ``A`` the ``anchor``
         (K, 2) (None: ``S``, i.e. the row's displacement shrinks). ``movable`` (K,) bool
         marks the rows that may give way (None: all): makeup keeps the template's eyes,
         brows and lips registered while a jaw point a turned face cannot reach is let go
-        part of the way. Returns (scales, minimum determinant); the determinant may stay
-        below the bound when only fixed rows fold.
+        part of the way. ``within`` (M, 2): the polygon whose hull the transfer is seen in
+        (None: the targets' hull shrunk by ``FACE_SHRINK``). After ``LOCAL_STEPS`` local
+        rounds all scales shrink together (secant steps, as :meth:`scale`) until the field
+        passes, so the result always passes with an anchor of ``S``. Returns (scales,
+        minimum determinant).
         """
         A = S if anchor is None else anchor
         w = np.ones(len(P))
@@ -313,17 +326,36 @@ class FoldGuard:
         # Rows not marked movable still give way, but slowly: only where the movable ones
         # near a fold cannot undo it (a torn eye is worse than a slightly shifted one).
         give = np.where(free, 0.5, 0.7)
-        c = P.mean(axis=0)
-        within = c + FACE_SHRINK * (P - c)
-        det, at = field_min_det(S, P, self.size, within=within, where=True)
+        if within is None:
+            c = P.mean(axis=0)
+            within = c + FACE_SHRINK * (P - c)
+
+        def check(w):
+            return field_min_det(S, A + w[:, None] * (P - A), self.size, within=within,
+                                 where=True)  # fmt: skip
+
+        det, at = check(w)
         for _ in range(LOCAL_STEPS):
             if det >= self.dense_min or at is None:
-                break
+                return w, det
             d = np.linalg.norm(P - np.asarray(at), axis=1)
             near = np.argsort(d)[:4]
             w[near] *= give[near]
-            det, at = field_min_det(S, A + w[:, None] * (P - A), self.size, within=within,
-                                    where=True)  # fmt: skip
+            det, at = check(w)
+        # Still folding: the points near it are not the whole cause (a turned face's
+        # outline pulls on the whole side). The movable rows give way together first, by
+        # one factor, then (if they alone cannot undo it) every row.
+        aim = self.dense_min + 0.03
+        for rows in (free, np.ones(len(P), bool)):
+            for _ in range(8):
+                if det >= self.dense_min or at is None:
+                    return w, det
+                k = min(max((1.0 - aim) / max(1.0 - det, 1e-6), 0.1), 0.9)
+                w = np.where(rows, w * k, w)
+                det, at = check(w)
+                if rows.all() or w[rows].max() > 0.02:
+                    continue
+                break
         return w, det
 
     def limit(self, t: int, S: np.ndarray, P: np.ndarray, anchor=None, movable=None):
@@ -347,7 +379,8 @@ class FoldGuard:
             A = S if anchor is None else np.asarray(anchor, dtype=np.float64)
             if t not in self.scales:
                 free = ~np.isin(rows, FIXED_ROWS) if movable is None else np.asarray(movable)[rows]
-                w, det = self.local_scale(S[rows][ok], P[rows][ok], free[ok], A[rows][ok])
+                w, det = self.local_scale(S[rows][ok], P[rows][ok], free[ok], A[rows][ok],
+                                          within=transfer_region(P))  # fmt: skip
                 full = np.ones(len(P))
                 full[rows[ok]] = w
                 self._weights[t] = full
