@@ -42,6 +42,8 @@ DENSE_MIN = 0.35
 SLIVER = 0.15
 #: Transfer modes: the hull checked is the targets' shrunk by this about its centre.
 FACE_SHRINK = 0.85
+#: Transfer modes: the composited face's outline checked is grown by this about its centre.
+FACE_GROW = 0.04
 #: Transfer modes: at most this many rounds of letting the points near a fold give way.
 LOCAL_STEPS = 4
 #: Transfer modes: rows that give way last (brows, eye corners, lips: where makeup must
@@ -247,14 +249,18 @@ def jacobian_det(field: np.ndarray) -> np.ndarray:
     return (1 + dfx_dx) * (1 + dfy_dy) - dfx_dy * dfy_dx
 
 
-def transfer_region(P: np.ndarray) -> np.ndarray:
+def transfer_region(P: np.ndarray, grow: float = FACE_GROW) -> np.ndarray:
     """Outline (M, 2) of the face a transfer mode composites, from its (68 + F, 2) targets:
-    the jaw and the forehead rows (or the lifted brows, :func:`blending.face_outline`)."""
+    the jaw and the forehead rows (or the lifted brows, :func:`blending.face_outline`),
+    grown by ``grow`` about its centre (the composite's mask follows the raw landmarks, a
+    pixel or two off the smoothed ones, and the check samples every few pixels)."""
     from tssw.modes.blending import face_outline
 
     forehead = P[68:75] if len(P) >= 75 else None
     out = face_outline(P[:68], forehead)
-    return out[np.isfinite(out).all(axis=1)]
+    out = out[np.isfinite(out).all(axis=1)]
+    c = out.mean(axis=0)
+    return c + (1.0 + grow) * (out - c)
 
 
 class FoldGuard:
