@@ -44,6 +44,10 @@ SLIVER = 0.15
 FACE_SHRINK = 0.85
 #: Transfer modes: the composited face's outline checked is grown by this about its centre.
 FACE_GROW = 0.04
+#: Transfer modes: share of the way back to 1 a row's scale takes from the previous frame's.
+RELAX = 0.2
+#: ... when the previous frame's scales pass with this much to spare over DENSE_MIN.
+RELAX_MARGIN = 0.08
 #: Transfer modes: at most this many rounds of letting the points near a fold give way.
 LOCAL_STEPS = 4
 #: Transfer modes: rows that give way last (brows, eye corners, lips: where makeup must
@@ -313,7 +317,7 @@ class FoldGuard:
             s, det = 0.0, 1.0
         return s, det
 
-    def local_scale(self, S, P, movable=None, anchor=None, within=None):
+    def local_scale(self, S, P, movable=None, anchor=None, within=None, start=None):
         """Per-row scales (K,) for a transfer: only the points near a fold give way.
 
         A row with scale ``w`` gets the target ``A + w (P - A)``, ``A`` the ``anchor``
@@ -323,11 +327,13 @@ class FoldGuard:
         part of the way. ``within`` (M, 2): the polygon whose hull the transfer is seen in
         (None: the targets' hull shrunk by ``FACE_SHRINK``). After ``LOCAL_STEPS`` local
         rounds all scales shrink together (secant steps, as :meth:`scale`) until the field
-        passes, so the result always passes with an anchor of ``S``. Returns (scales,
-        minimum determinant).
+        passes, so the result always passes with an anchor of ``S``. ``start`` (K,): the
+        previous frame's scales (None: begin from all 1): kept while they pass, let back
+        ``RELAX`` of the way to 1 when they pass with a ``RELAX_MARGIN`` to spare, searched
+        from when they fail. Returns (scales, minimum determinant).
         """
         A = S if anchor is None else anchor
-        w = np.ones(len(P))
+        w = np.ones(len(P)) if start is None else np.clip(np.asarray(start, float), 0.0, 1.0)
         free = np.ones(len(P), bool) if movable is None else np.asarray(movable, bool)
         # Rows not marked movable still give way, but slowly: only where the movable ones
         # near a fold cannot undo it (a torn eye is worse than a slightly shifted one).
@@ -341,6 +347,13 @@ class FoldGuard:
                                  where=True)  # fmt: skip
 
         det, at = check(w)
+        if start is not None and (det >= self.dense_min or at is None):
+            if det >= self.dense_min + RELAX_MARGIN and w.min() < 1.0:
+                up = w + RELAX * (1.0 - w)
+                det_up, _ = check(up)
+                if det_up >= self.dense_min:
+                    return up, det_up
+            return w, det
         for _ in range(LOCAL_STEPS):
             if det >= self.dense_min or at is None:
                 return w, det
@@ -385,8 +398,13 @@ class FoldGuard:
             A = S if anchor is None else np.asarray(anchor, dtype=np.float64)
             if t not in self.scales:
                 free = ~np.isin(rows, FIXED_ROWS) if movable is None else np.asarray(movable)[rows]
+                # The previous frame's scales are the start: a face that needed limiting
+                # still does (one or two checks instead of a search), and the scales move
+                # smoothly over time (the template does not jump).
+                prev = self._weights.get(t - 1)
+                start = None if prev is None else prev[rows[ok]]
                 w, det = self.local_scale(S[rows][ok], P[rows][ok], free[ok], A[rows][ok],
-                                          within=transfer_region(P))  # fmt: skip
+                                          within=transfer_region(P), start=start)  # fmt: skip
                 full = np.ones(len(P))
                 full[rows[ok]] = w
                 self._weights[t] = full
