@@ -210,8 +210,8 @@ class MakeupMode:
         skin_f = blending.feather(skin, radius)
         lab = blending.to_lab(frame[crop])
         S, D, ab = blending.decompose(lab, radius, fast=self.template is not None)
-        out = np.empty_like(lab)
         if self.template is None:
+            out = np.empty_like(lab)
             out[..., 0] = S + (1.0 - self.params.smooth * skin_f) * D
             out[..., 1:] = ab
             result = frame.copy()
@@ -219,12 +219,15 @@ class MakeupMode:
             return result
         p = self.params
         wt = warped[crop]
+        # Planes, not channels of (h, w, 3) arrays: arithmetic on contiguous float32
+        # planes is 2-3x cheaper than on strided channel views.
+        L, a, b = cv2.split(lab)
         # The template's skin mask (its alpha), softened: 0 where it showed no skin.
-        m = blending.feather(wt[..., 3], 1.5)[..., None] if wt.shape[2] == 4 else 1.0
+        m = blending.feather(wt[..., 3], 1.5) if wt.shape[2] == 4 else np.float32(1.0)
         tlab = blending.to_lab(np.ascontiguousarray(wt[..., :3]))
-        _, Dt, ab_t = blending.decompose(tlab, radius, fast=True)
-        m2 = m[..., 0] if np.ndim(m) else m
-        out[..., 0] = S + D + p.detail * skin_f * m2 * (Dt - D)
+        _, Dt, _ = blending.decompose(tlab, radius, fast=True)
+        _, at, bt = cv2.split(tlab)
+        out_l = S + D + (p.detail * skin_f * m) * (Dt - D)
         regions = region_masks(face.shape, local)
         # Template colour (over the frame's lightness, only on its skin), Poisson-blended
         # over the whole face: one region, so the lips and lids are not islands whose own
@@ -235,13 +238,13 @@ class MakeupMode:
             holes |= _poly(face.shape, local[part])
         open_part = 1.0 - blending.feather(holes, 1.5)
         colour_mask = cv2.erode(face, np.ones((3, 3), np.uint8))
-        m = m * open_part[..., None]
-        mixed = np.dstack([lab[..., 0], ab + m * (ab_t - ab)])
-        membrane = blending.lab_membrane(mixed, lab, colour_mask)
-        delta = mixed[..., 1:] + membrane[..., 1:] - ab
+        m = m * open_part
+        mixed_a, mixed_b = a + m * (at - a), b + m * (bt - b)
+        membrane = blending.lab_membrane(cv2.merge([L, mixed_a, mixed_b]), lab, colour_mask)
+        _, mem_a, mem_b = cv2.split(membrane)
+        da, db = mixed_a + mem_a - a, mixed_b + mem_b - b
         # Plain skin: a bounded share of the tone; the regions: their own weights.
-        size = np.linalg.norm(delta, axis=2, keepdims=True)
-        bounded = delta * np.minimum(1.0, SKIN_SHIFT_MAX / np.maximum(size, 1e-6))
+        bound = np.minimum(1.0, SKIN_SHIFT_MAX / np.maximum(np.sqrt(da * da + db * db), 1e-6))
         w_reg = np.zeros(face.shape, np.float32)
         present = np.zeros(face.shape, np.float32)
         for name in ("lips", "eye_shadow", "cheeks"):
@@ -249,9 +252,9 @@ class MakeupMode:
             w_reg = np.maximum(w_reg, getattr(p, name) * soft)
             present = np.maximum(present, soft)
         w_all = p.colour * self.colour_scale * blending.feather(colour_mask, radius) * open_part
-        change = (w_all * w_reg)[..., None] * delta
-        change += (w_all * (1.0 - present) * p.skin_tone)[..., None] * bounded
-        out[..., 1:] = ab + change
+        # change = w_reg delta + (1 - present) skin_tone bounded(delta), bounded = bound delta
+        gain = w_all * (w_reg + (1.0 - present) * p.skin_tone * bound)
+        out = cv2.merge([out_l, a + gain * da, b + gain * db])
         result = frame.copy()
         result[crop] = blending.from_lab(out)
         return result
