@@ -13,7 +13,12 @@ LFPW photo from ``/work/shared/data/landmarks``):
   region (the whole warped area for the geometric modes, the face for the transfers)
   over all frames; the guard rails promise > 0.2;
 - **makeup colour shift**: mean CIELAB chroma change (delta a, b) on the skin outside the
-  lips, eye shadow and cheeks (should be small, bounded) and inside them (the transfer).
+  lips, eye shadow and cheeks (should be small, bounded) and inside them (the transfer);
+- **replacement sharpness**: variance of the Laplacian of the pasted source face (before
+  tone matching and blending, inside the seam mask) over that of the source frame's own
+  face, median over frames; for the mode's single bicubic resampling from the source frame
+  and for the old two-step path (affine alignment, then the warper's remap) on the same
+  field. 1 means as sharp as the source (the faces' sizes differ a little).
 
 It also writes a before/after strip per mode (``resources/docs/mode_<name>.png``; frame 37
 of the bundled GRID sample, CC BY 4.0, the makeup template the same LFPW photo), small
@@ -114,6 +119,7 @@ class _Run:
             if getattr(self.mode, "warps", True):
                 r = self.warp_rows(len(P))
                 warped, field = self.warper.warp(image, S[r], P[r])
+            self.last_warped = warped
             out = self.mode.composite(t, frame, warped, Q, P)
             yield t, frame, out, field, time.perf_counter() - t0
 
@@ -132,6 +138,45 @@ def _face(run, t):
     return blending.face_mask(run.size, pts, fh if np.isfinite(fh).all() else None) > 0
 
 
+def _lap_var(image: np.ndarray, mask: np.ndarray) -> float:
+    grey = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY).astype(np.float32)
+    return float(cv2.Laplacian(grey, cv2.CV_32F, ksize=3)[mask > 0].var())
+
+
+def _sharpness(run, t, field, twice: bool) -> float:
+    """Laplacian variance of the pasted face (the mode's resampling, or the old two-step
+    one) over the source frame's own face's (replacement; frame ``t``)."""
+    from tssw.modes import blending
+
+    mode = run.mode
+    Q = run.clip.control_points(t)
+    mask = cv2.erode(mode.seam_mask(run.size, Q), np.ones((5, 5), np.uint8))
+    box = blending.box_of(mask)
+    if box is None:
+        return float("nan")
+    x0, y0, x1, y1 = box
+    src = mode._source_frame(int(mode.map[t]))
+    if twice:
+        H, W = run.size
+        flipped = cv2.flip(src, 1) if mode.mirrored else src
+        aligned = cv2.warpAffine(flipped, mode.align[t], (W, H), flags=cv2.INTER_CUBIC,
+                                 borderMode=cv2.BORDER_REPLICATE)  # fmt: skip
+        gx, gy = np.meshgrid(np.arange(x0, x1, dtype=np.float32),
+                             np.arange(y0, y1, dtype=np.float32))  # fmt: skip
+        face = cv2.remap(aligned, gx + field[0, y0:y1, x0:x1], gy + field[1, y0:y1, x0:x1],
+                         cv2.INTER_CUBIC, borderMode=cv2.BORDER_REPLICATE)  # fmt: skip
+    else:
+        face = mode.resample(t, run.last_warped[y0:y1, x0:x1])
+    seq = mode.source_seq
+    s = int(mode.map[t])
+    fh = seq.forehead[s] if seq.forehead is not None else None
+    own = blending.face_mask(src.shape[:2], seq.points[s],
+                             fh if fh is not None and np.isfinite(fh).all() else None,
+                             shrink=mode.params.inset)  # fmt: skip
+    own = cv2.erode(own, np.ones((5, 5), np.uint8))
+    return _lap_var(face, mask[y0:y1, x0:x1]) / max(_lap_var(src, own), 1e-6)
+
+
 def measure(path, mode_name, params, method, n, src_seq=None, colour=False) -> dict:
     """fps, flicker, min det (and for makeup the colour shift) of one mode and method."""
     from tssw.modes import blending, guard
@@ -140,6 +185,7 @@ def measure(path, mode_name, params, method, n, src_seq=None, colour=False) -> d
     run = _Run(path, mode_name, params, method, 0, n, src_seq)
     times, d_out, d_in, dets = [], [], [], []
     shift_plain, shift_reg = [], []
+    sharp_once, sharp_twice = [], []
     prev = None
     try:
         for t, inp, out, field, sec in run.frames():
@@ -157,6 +203,9 @@ def measure(path, mode_name, params, method, n, src_seq=None, colour=False) -> d
                     where = moved if run.geometric else (face & moved)
                     if where.any():
                         dets.append(float(det[where].min()))
+                if mode_name == "replacement" and field is not None:
+                    sharp_once.append(_sharpness(run, t, field, twice=False))
+                    sharp_twice.append(_sharpness(run, t, field, twice=True))
                 if colour:
                     pts = run.raw.points[t]
                     regions = np.zeros(run.size, bool)
@@ -178,6 +227,9 @@ def measure(path, mode_name, params, method, n, src_seq=None, colour=False) -> d
         "min_det": float(min(dets)) if dets else None,
         "report": getattr(run.mode, "report", dict)(),
     }
+    if sharp_once:
+        res["sharpness"] = float(np.median(sharp_once))
+        res["sharpness_twice"] = float(np.median(sharp_twice))
     if colour:
         res["skin_shift"] = float(np.mean(shift_plain))
         res["region_shift"] = float(np.mean(shift_reg))
@@ -282,6 +334,9 @@ def _print_row(name, r):
     det = f"{r['min_det']:9.2f}" if r["min_det"] is not None else f"{'-':>9s}"
     det_m = f"{r['min_det_mba']:7.2f}" if r["min_det_mba"] is not None else f"{'-':>7s}"
     print(f"{name:12s}{r['fps']:7.1f}{r['flicker']:9.3f}{r['flicker_mba']:8.3f}{ratio}{det}{det_m}")
+    if "sharpness" in r:
+        print(f"{'':12s}sharpness of the pasted face vs the source's (Laplacian variance): "
+              f"{r['sharpness']:.2f} resampled once, {r['sharpness_twice']:.2f} twice")  # fmt: skip
     if "skin_shift" in r:
         print(f"{'':12s}makeup colour shift (delta ab): skin {r['skin_shift']:.2f}, "
               f"lips/eye shadow/cheeks {r['region_shift']:.2f}")  # fmt: skip

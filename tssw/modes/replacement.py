@@ -14,9 +14,12 @@
    exponential moving average, ``tone_smoothing``) so the tone does not flicker; then
    Poisson blending with a feathered edge (``feather`` x face width).
 
-The source frame is resampled twice (the affine alignment of the face's neighbourhood,
-bicubic, then the warper's bicubic remap): one bicubic remap from the source frame would need the warper's field in
-``composite``, which the pipeline does not hand over (see the branch report).
+The source frame is resampled once (bicubic): the image the warper moves is not the
+aligned source but its *coordinates* (an (H, W, 2) float32 image holding, at every target
+pixel near the face, the source-frame position the alignment takes it from). The warper's
+bicubic remap reproduces those linear coordinates (to OpenCV's 1/32 px map precision), so
+``composite`` receives ``A^-1(p + f(p))`` for every pixel and samples the source frame
+there in one ``cv2.remap``: no second interpolation softens the face.
 ``report()`` gives the retiming (mean source-minus-target offset and its range).
 """
 
@@ -178,14 +181,11 @@ class ReplacementMode:
         return item[1]
 
     def source_image(self, t: int, frame: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(H, W, 2) float32 source-frame coordinates (x, y) of the target's pixels near
+        the face (zero elsewhere, which the warp never shows), and their points."""
         if not self.ok[t]:
             return frame, self.clip.control_points(t)
         H, W = frame.shape[:2]
-        src = self._source_frame(int(self.map[t]))
-        if self.mirrored:
-            src = cv2.flip(src, 1)
-        # Only the face's neighbourhood is aligned (bicubic; the whole 720p frame in
-        # Lanczos cost 280 ms); the rest is the target frame, which the warp never shows.
         S = self._warp_source_points(t)
         Q = self.clip.control_points(t)
         pts = np.vstack([S, Q])
@@ -194,15 +194,26 @@ class ReplacementMode:
         pad = 0.3 * (hi - lo).max()  # the warper's ring sits 0.2 face sizes out
         x0, y0 = np.maximum(np.floor(lo - pad), 0).astype(int)
         x1, y1 = np.minimum(np.ceil(hi + pad), (W, H)).astype(int)
-        aligned = frame.copy()
+        coords = np.zeros((H, W, 2), np.float32)
         if x1 > x0 and y1 > y0:
-            A = self.align[t].copy()
-            A[:, 2] -= (x0, y0)
-            aligned[y0:y1, x0:x1] = cv2.warpAffine(
-                src, A, (int(x1 - x0), int(y1 - y0)), flags=cv2.INTER_CUBIC,
-                borderMode=cv2.BORDER_REPLICATE,
-            )  # fmt: skip
-        return aligned, S
+            inv = pose.invert(self.align[t])
+            if self.mirrored:  # the alignment is of the flipped source: x -> w - 1 - x
+                inv = np.array([[-1.0, 0.0, self.source_seq.video.width - 1.0],
+                                [0.0, 1.0, 0.0]]) @ np.vstack([inv, [0.0, 0.0, 1.0]])  # fmt: skip
+            xs = np.arange(x0, x1, dtype=np.float64)
+            ys = np.arange(y0, y1, dtype=np.float64)
+            box = coords[y0:y1, x0:x1]
+            box[..., 0] = inv[0, 0] * xs[None, :] + inv[0, 1] * ys[:, None] + inv[0, 2]
+            box[..., 1] = inv[1, 0] * xs[None, :] + inv[1, 1] * ys[:, None] + inv[1, 2]
+        return coords, S
+
+    def resample(self, t: int, coords: np.ndarray) -> np.ndarray:
+        """The source frame of target frame ``t`` sampled (bicubic, once) at the (h, w, 2)
+        source coordinates ``coords`` (a crop of the warped :meth:`source_image`)."""
+        src = self._source_frame(int(self.map[t]))
+        xy = np.ascontiguousarray(coords, dtype=np.float32)
+        return cv2.remap(src, xy[..., 0], xy[..., 1], cv2.INTER_CUBIC,
+                         borderMode=cv2.BORDER_REPLICATE)  # fmt: skip
 
     def seam_mask(self, shape_hw, Q: np.ndarray) -> np.ndarray:
         """uint8 (H, W) mask of the pasted face: the outline shrunk by ``inset``, the
@@ -225,7 +236,7 @@ class ReplacementMode:
         x0, y0, x1, y1 = box
         crop = (slice(y0, y1), slice(x0, x1))
         lab_t = blending.to_lab(frame[crop])
-        lab_s = blending.to_lab(warped[crop])
+        lab_s = blending.to_lab(self.resample(t, warped[crop]))
         m = mask[crop]
         # Colour statistics (mean, spread of L, a, b) of both faces inside the seam.
         mt, st = cv2.meanStdDev(lab_t, mask=m)
