@@ -23,6 +23,7 @@ from app import actions
 from app.panels.editing import EditingPanel
 from app.panels.keyframes import KeyframePanel
 from app.panels.modes import ModePanel
+from app.panels.retiming import RetimingPanel
 from app.panels.solver import SolverPanel, ViewPanel
 from app.project import files, undo
 from app.views.curves import ClipCurves
@@ -98,6 +99,7 @@ class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, QM
         self.viewer = FrameViewer()
         self.setCentralWidget(self.viewer)
         self.mode_panel = ModePanel(p)
+        self.retiming = RetimingPanel()  # the guard's note; replacement's time warp
         self.keyframe_panel = KeyframePanel(p)
         self.solver_panel = SolverPanel(p)
         self.view_panel = ViewPanel()
@@ -140,7 +142,7 @@ class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, QM
         right = Qt.DockWidgetArea.RightDockWidgetArea
         controls = QWidget()
         box = QVBoxLayout(controls)
-        for w in (self.mode_panel, self.keyframe_panel, self.solver_panel, self.view_panel,
+        for w in (self.mode_panel, self.retiming, self.keyframe_panel, self.solver_panel, self.view_panel,
                   self.edit_panel):  # fmt: skip
             box.addWidget(w)
         box.addStretch(1)
@@ -190,6 +192,7 @@ class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, QM
         p.edits_changed.connect(lambda _: self._overlays())
         p.landmarks_changed.connect(lambda *_: self._overlays())
         p.clip_changed.connect(self._on_clip)
+        p.mode_changed.connect(lambda _: self.retiming.set_report(None))
         self.view_panel.view_changed.connect(v.set_view)
         self.view_panel.overlay_toggled.connect(v.set_overlay_visible)
         self.view_panel.compare_toggled.connect(s.set_compare_mba)
@@ -262,6 +265,7 @@ class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, QM
         self.viewer.set_frames(left, result.edited)
         self._overlays()
         self.surfaces.set_field(result.field, result.stats.get("roi"))
+        self.retiming.set_report(result.report)
         st = result.stats
         if result.P is None:
             text = f"frame {result.t}: no face, shown unchanged"

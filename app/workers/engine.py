@@ -185,6 +185,7 @@ class PreviewResult:
     compute_ms: float
     reused_state: bool = False
     per_frame: bool = False  # a per-frame method (the default): no warm-up exists
+    report: dict | None = None  # mode_report() after this frame (guard note, retiming)
 
 
 class PreviewComputer:
@@ -361,10 +362,25 @@ class PreviewComputer:
         if spec.compare_mba:
             mba_warper = self._new_warper(spec, "mba")
             mba_img = self._step(mode, clip, mba_warper, t, frame, final=True)[0]
+        report = mode_report(mode)
         if per_frame:  # nothing is missing: report the full warm-up as done
             return PreviewResult(t, edited, mba_img, Q, P, fld, stats, spec.warmup, _ms(t0),
-                                 False, per_frame=True)  # fmt: skip
-        return PreviewResult(t, edited, mba_img, Q, P, fld, stats, warmup, _ms(t0), reused)
+                                 False, per_frame=True, report=report)  # fmt: skip
+        return PreviewResult(t, edited, mba_img, Q, P, fld, stats, warmup, _ms(t0), reused,
+                             report=report)  # fmt: skip
+
+
+def mode_report(mode) -> dict:
+    """The mode's ``report()`` (the fold guard's note, the retiming's) plus, for a retimed
+    source, copies of its time-warp path: ``retime_map`` (T,) int, the source frame of
+    every target frame, and ``retime_ok`` (T,) bool, both faces present. Safe to hand to
+    the GUI thread."""
+    rep = dict(mode.report()) if hasattr(mode, "report") else {}
+    path, ok = getattr(mode, "map", None), getattr(mode, "ok", None)
+    if path is not None and ok is not None:
+        rep["retime_map"] = np.array(path, dtype=np.int64)
+        rep["retime_ok"] = np.array(ok, dtype=bool)
+    return rep
 
 
 def warmup_source_points(mode, Q: np.ndarray, t: int) -> np.ndarray | None:

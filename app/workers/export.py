@@ -89,8 +89,10 @@ class Export(QObject):
 
     def _done(self, stats: dict) -> None:
         self.result = stats
+        note = stats.get("guard_note")
         self.finished.emit(True, f"{stats['frames']} frames written to {self.out} "
-                                 f"({stats['fps']:.1f} fps)")  # fmt: skip
+                                 f"({stats['fps']:.1f} fps)"
+                                 + (f"; fold guard: {note}" if note else ""))  # fmt: skip
 
     def _failed(self, exc: Exception) -> None:
         if isinstance(exc, Cancelled):
