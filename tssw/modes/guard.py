@@ -47,7 +47,7 @@ DENSE_MIN = 0.35
 #: Triangles of quality (4 sqrt(3) area / sum of squared edges, 1 for equilateral) below
 #: this are left out of the triangle check.
 SLIVER = 0.15
-#: Transfer modes: the hull checked is the targets' shrunk by this about its centre.
+#: Transfer modes, FoldGuard.scale only: the hull checked is the targets' shrunk by this.
 FACE_SHRINK = 0.85
 #: Transfer modes: the composited face's outline checked is grown by this about its centre.
 FACE_GROW = 0.04
@@ -341,7 +341,8 @@ class FoldGuard:
     def __init__(self, tri_min: float = TRI_MIN, dense_min: float = DENSE_MIN, face_only=False):
         self.tri_min, self.dense_min = tri_min, dense_min
         # Transfer modes (makeup, replacement) show the warped image only inside the face:
-        # there only the field inside the targets' hull is checked, and no triangle check.
+        # there only the field inside that face (transfer_region) is checked, and no
+        # triangle check.
         self.face_only = bool(face_only)
         self.size = None
         self.clip = self.edit = None

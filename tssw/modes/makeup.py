@@ -4,10 +4,12 @@ The template is checked first (:mod:`tssw.modes.template`): the largest face is 
 others are named in the notes), a turned face is mirrored from its visible half or
 refused, and what is not skin (glasses, hair, hands) is masked out of the transfer.
 
-Per frame: the template is moved onto the face by the similarity of its stable points to
-the frame's (smoothed over the clip, so the template does not jitter with the detector),
-then the warper takes its 68 (+ 7 forehead) points onto the frame's, the skin mask riding
-along as the image's alpha. Both images are split into structure, skin-detail and colour
+Per frame: the template is moved onto the face by the affine fit of its outline, brows,
+eye corners and nose to the frame's (``ALIGN_ROWS``; smoothed over the clip, so the
+template does not jitter with the detector), then the warper takes its 68 (+ 7 forehead)
+points onto the frame's, the skin mask riding along as the image's alpha; where reaching
+them would fold the field over the face, the points near the fold give way
+(:meth:`guard.FoldGuard.local_scale`). Both images are split into structure, skin-detail and colour
 layers in CIELAB (:mod:`blending`); the frame's structure (its lighting) is always kept:
 
 - detail: ``D = D_frame + detail * skin * m * (D_template - D_frame)`` (``m`` the
