@@ -86,5 +86,24 @@ def test_makeup_field_keeps_its_determinant_above_the_bound_over_the_face(turned
         fixed = np.array(guard.FIXED_ROWS)
         assert np.linalg.norm(P[fixed] - Q[fixed], axis=1).max() < 0.08 * width
     assert min(lows) > guard.MIN_DET, lows
+
+
+def test_each_frame_starts_from_the_previous_frames_scales(turned, monkeypatch):
+    frames, pts = turned
+    img, tp = lfpw_face()
+    mode = MakeupMode(MakeupParams(), tpl.prepare_template(img, [_Face(tp)]))
+    clip = Clip(points=pts, forehead=None, size=frames[0].shape[:2])
+    mode.prepare(clip)
+    calls = []
+    real = guard.field_min_det
+    monkeypatch.setattr(guard, "field_min_det", lambda *a, **k: calls.append(1) or real(*a, **k))
+    mode.targets(0, clip.control_points(0))
+    first = len(calls)
+    assert first > guard.LOCAL_STEPS  # a search: the frame needed limiting
+    for t in range(1, len(FRAMES)):
+        calls.clear()
+        mode.targets(t, clip.control_points(t))
+        assert len(calls) <= 2  # the previous scales checked (and perhaps relaxed)
+        assert mode.guard.scales[t][1] >= guard.DENSE_MIN
     rep = mode.report()
     assert rep["guard_limited"] == len(FRAMES) and "limited" in rep["guard_note"]
