@@ -409,8 +409,9 @@ class FoldGuard:
         brows and lips registered while a jaw point a turned face cannot reach is let go
         part of the way. ``within`` (M, 2): the polygon whose hull the transfer is seen in
         (None: the targets' hull shrunk by ``FACE_SHRINK``). After ``LOCAL_STEPS`` local
-        rounds all scales shrink together (secant steps, as :meth:`scale`) until the field
-        passes, so the result always passes with an anchor of ``S``. ``start`` (K,): the
+        rounds the movable rows' scales, then all, shrink together (secant steps, as
+        :meth:`scale`, at most 8 each) until the field passes; with an anchor of ``S`` it
+        passes by then on the clips tried (scales 0 are no warp). ``start`` (K,): the
         previous frame's scales (None: begin from all 1): kept while they pass, let back
         ``RELAX`` of the way to 1 when they pass with a ``RELAX_MARGIN`` to spare, searched
         from when they fail. Returns (scales, minimum determinant).
