@@ -400,7 +400,8 @@ class FoldGuard:
             s, det = 0.0, 1.0
         return s, det
 
-    def local_scale(self, S, P, movable=None, anchor=None, within=None, start=None):
+    def local_scale(self, S, P, movable=None, anchor=None, within=None, start=None,
+                    fallback=True):  # fmt: skip
         """Per-row scales (K,) for a transfer: only the points near a fold give way.
 
         A row with scale ``w`` gets the target ``A + w (P - A)``, ``A`` the ``anchor``
@@ -409,9 +410,9 @@ class FoldGuard:
         brows and lips registered while a jaw point a turned face cannot reach is let go
         part of the way. ``within`` (M, 2): the polygon whose hull the transfer is seen in
         (None: the targets' hull shrunk by ``FACE_SHRINK``). After ``LOCAL_STEPS`` local
-        rounds the movable rows' scales, then all, shrink together (secant steps, as
-        :meth:`scale`, at most 8 each) until the field passes; with an anchor of ``S`` it
-        passes by then on the clips tried (scales 0 are no warp). ``start`` (K,): the
+        rounds (``fallback``) the movable rows' scales, then all, shrink together (secant
+        steps, as :meth:`scale`, at most 8 each) until the field passes; with an anchor of
+        ``S`` it passes by then on the clips tried (scales 0 are no warp). ``start`` (K,): the
         previous frame's scales (None: begin from all 1): kept while they pass, let back
         ``RELAX`` of the way to 1 when they pass with a ``RELAX_MARGIN`` to spare, searched
         from when they fail. Returns (scales, minimum determinant).
@@ -445,6 +446,8 @@ class FoldGuard:
             near = np.argsort(d)[:4]
             w[near] *= give[near]
             det, at = check(w)
+        if not fallback:
+            return w, det
         # Still folding: the points near it are not the whole cause (a turned face's
         # outline pulls on the whole side). The movable rows give way together first, by
         # one factor, then (if they alone cannot undo it) every row.
@@ -461,12 +464,19 @@ class FoldGuard:
                 break
         return w, det
 
-    def limit(self, t: int, S: np.ndarray, P: np.ndarray, anchor=None, movable=None):
+    def limit(self, t: int, S: np.ndarray, P: np.ndarray, anchor=None, movable=None,
+              within=None):  # fmt: skip
         """Limited targets (all rows) of frame ``t``.
 
         Geometric modes: ``S + s (P - S)`` with the frame's guard scale ``s``. Transfer
         modes (``face_only``): per-row ``A + w (P - A)`` (:meth:`local_scale`; ``anchor`` A
-        defaults to ``S``, ``movable`` (len(P),) bool to all rows but ``FIXED_ROWS``).
+        defaults to ``S``, ``movable`` (len(P),) bool to all rows but ``FIXED_ROWS``,
+        ``within`` the polygon the transfer is seen in, e.g. :func:`transfer_region`).
+        With the default anchor (scales 0: no warp at all) each frame starts from the
+        previous frame's scales and the search ends with every row giving way; with
+        another anchor (replacement: the frame's own points, where scales 0 register the
+        whole inner face onto the frame's and fold more, not less) only the local rounds
+        run, from scales 1.
         """
         from tssw.modes.base import warp_rows
 
@@ -485,10 +495,11 @@ class FoldGuard:
                 # The previous frame's scales are the start: a face that needed limiting
                 # still does (one or two checks instead of a search), and the scales move
                 # smoothly over time (the template does not jump).
-                prev = self._weights.get(t - 1)
+                own = anchor is None
+                prev = self._weights.get(t - 1) if own else None
                 start = None if prev is None else prev[rows[ok]]
                 w, det = self.local_scale(S[rows][ok], P[rows][ok], free[ok], A[rows][ok],
-                                          within=transfer_region(P), start=start)  # fmt: skip
+                                          within=within, start=start, fallback=own)  # fmt: skip
                 full = np.ones(len(P))
                 full[rows[ok]] = w
                 self._weights[t] = full

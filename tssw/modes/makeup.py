@@ -182,7 +182,8 @@ class MakeupMode:
         P = np.array(Q, dtype=np.float64)
         if self.template is None:
             return P
-        return self.guard.limit(t, pose.apply(self.align[t], self.template_points), P)
+        S = pose.apply(self.align[t], self.template_points)
+        return self.guard.limit(t, S, P, within=guard.transfer_region(P))
 
     def source_image(self, t: int, frame: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The template (BGRA: alpha is its skin mask) moved onto frame ``t``'s face."""
