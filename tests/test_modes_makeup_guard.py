@@ -88,22 +88,26 @@ def test_makeup_field_keeps_its_determinant_above_the_bound_over_the_face(turned
     assert min(lows) > guard.MIN_DET, lows
 
 
-def test_each_frame_starts_from_the_previous_frames_scales(turned, monkeypatch):
-    frames, pts = turned
+def _mode(frames, pts):
     img, tp = lfpw_face()
     mode = MakeupMode(MakeupParams(), tpl.prepare_template(img, [_Face(tp)]))
     clip = Clip(points=pts, forehead=None, size=frames[0].shape[:2])
     mode.prepare(clip)
-    calls = []
-    real = guard.field_min_det
-    monkeypatch.setattr(guard, "field_min_det", lambda *a, **k: calls.append(1) or real(*a, **k))
-    mode.targets(0, clip.control_points(0))
-    first = len(calls)
-    assert first > guard.LOCAL_STEPS  # a search: the frame needed limiting
-    for t in range(1, len(FRAMES)):
-        calls.clear()
-        mode.targets(t, clip.control_points(t))
-        assert len(calls) <= 2  # the previous scales checked (and perhaps relaxed)
-        assert mode.guard.scales[t][1] >= guard.DENSE_MIN
-    rep = mode.report()
-    assert rep["guard_limited"] == len(FRAMES) and "limited" in rep["guard_note"]
+    return mode, clip
+
+
+def test_the_limit_is_the_same_in_any_frame_order_and_coherent(turned):
+    frames, pts = turned
+    forward, clip = _mode(frames, pts)
+    backward, _ = _mode(frames, pts)
+    order = list(range(len(FRAMES)))
+    got_f = {t: forward.targets(t, clip.control_points(t)) for t in order}
+    got_b = {t: backward.targets(t, clip.control_points(t)) for t in order[::-1]}
+    for t in order:  # a preview, a range or a chunk of the export: the same targets
+        np.testing.assert_array_equal(got_f[t], got_b[t])
+    g = forward.guard
+    for t in order:
+        own, applied = g.raw[t][0], g._weights[t]
+        assert (applied <= own + 1e-12).all()  # never less limited than the frame alone
+        assert g.scales[t][1] >= guard.DENSE_MIN
+        assert (own < 1).any()  # the frame needed limiting

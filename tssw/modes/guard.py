@@ -51,10 +51,6 @@ SLIVER = 0.15
 FACE_SHRINK = 0.85
 #: Transfer modes: the composited face's outline checked is grown by this about its centre.
 FACE_GROW = 0.04
-#: Transfer modes: share of the way back to 1 a row's scale takes from the previous frame's.
-RELAX = 0.2
-#: ... when the previous frame's scales pass with this much to spare over DENSE_MIN.
-RELAX_MARGIN = 0.08
 #: Transfer modes: at most this many rounds of letting the points near a fold give way.
 LOCAL_STEPS = 4
 #: Transfer modes: rows that give way last (brows, eye corners, lips: where makeup must
@@ -400,8 +396,7 @@ class FoldGuard:
             s, det = 0.0, 1.0
         return s, det
 
-    def local_scale(self, S, P, movable=None, anchor=None, within=None, start=None,
-                    fallback=True):  # fmt: skip
+    def local_scale(self, S, P, movable=None, anchor=None, within=None, fallback=True):
         """Per-row scales (K,) for a transfer: only the points near a fold give way.
 
         A row with scale ``w`` gets the target ``A + w (P - A)``, ``A`` the ``anchor``
@@ -412,13 +407,11 @@ class FoldGuard:
         (None: the targets' hull shrunk by ``FACE_SHRINK``). After ``LOCAL_STEPS`` local
         rounds (``fallback``) the movable rows' scales, then all, shrink together (secant
         steps, as :meth:`scale`, at most 8 each) until the field passes; with an anchor of
-        ``S`` it passes by then on the clips tried (scales 0 are no warp). ``start`` (K,): the
-        previous frame's scales (None: begin from all 1): kept while they pass, let back
-        ``RELAX`` of the way to 1 when they pass with a ``RELAX_MARGIN`` to spare, searched
-        from when they fail. Returns (scales, minimum determinant).
+        ``S`` it passes by then on the clips tried (scales 0 are no warp). Returns (scales,
+        minimum determinant).
         """
         A = S if anchor is None else anchor
-        w = np.ones(len(P)) if start is None else np.clip(np.asarray(start, float), 0.0, 1.0)
+        w = np.ones(len(P))
         free = np.ones(len(P), bool) if movable is None else np.asarray(movable, bool)
         # Rows not marked movable still give way, but slowly: only where the movable ones
         # near a fold cannot undo it (a torn eye is worse than a slightly shifted one).
@@ -432,13 +425,6 @@ class FoldGuard:
                                  where=True)  # fmt: skip
 
         det, at = check(w)
-        if start is not None and (det >= self.dense_min or at is None):
-            if det >= self.dense_min + RELAX_MARGIN and w.min() < 1.0:
-                up = w + RELAX * (1.0 - w)
-                det_up, _ = check(up)
-                if det_up >= self.dense_min:
-                    return up, det_up
-            return w, det
         for _ in range(LOCAL_STEPS):
             if det >= self.dense_min or at is None:
                 return w, det
@@ -464,6 +450,80 @@ class FoldGuard:
                 break
         return w, det
 
+    def _transfer_raw(self, u: int, points):
+        """Frame ``u``'s own per-row scales (len(P),) and determinant (cached), searched
+        from 1 with the fallback; None without a face (``points(u)`` None)."""
+        if u not in self.raw:
+            from tssw.modes.base import warp_rows
+
+            got = points(u)
+            self.raw[u] = None
+            if got is not None:
+                S, P, within = got
+                rows = warp_rows(len(P))
+                ok = np.isfinite(S[rows]).all(1) & np.isfinite(P[rows]).all(1)
+                if ok.sum() >= 3:
+                    free = ~np.isin(rows, FIXED_ROWS)
+                    w, det = self.local_scale(S[rows][ok], P[rows][ok], free[ok], within=within)
+                    full = np.ones(len(P))
+                    full[rows[ok]] = w
+                    self.raw[u] = (full, det)
+        return self.raw[u]
+
+    def transfer(self, t: int, points, n_frames: int, fps: float) -> np.ndarray:
+        """Limited targets (all rows) of frame ``t`` of a transfer anchored on its source
+        points (makeup), temporally coherent and the same in whatever order frames come.
+
+        ``points(u) -> (S, P, within)`` gives frame ``u``'s source points, targets (68 + F,
+        2) and composited outline (:func:`transfer_region`), or None without a face. Every
+        frame's own scales (:meth:`local_scale`, cached) are eroded over ``+-r`` frames and
+        the erosions averaged over ``+-r`` (``r`` = :data:`COHERENT_S` seconds), per row, as
+        the geometric modes' scale: at most the frame's own scale in every row, and smooth.
+        Frame ``t`` applies that when its field passes, else the minimum with its own
+        scales, else its own. On the shared clip the per-frame search alone let the
+        template's jaw points jump by up to 0.76 of their way between frames (added flicker
+        0.099); the coherent scales move at most 0.05 a frame (flicker 0.053). A frame
+        asked for cold costs the search on ``4 r + 1`` frames (158 ms at 720p, 25 fps), the
+        next one a single search.
+        """
+        got = points(t)
+        if got is None:
+            raise ValueError(f"frame {t} has no face to limit")
+        S, P, within = (np.asarray(got[0], np.float64), np.asarray(got[1], np.float64), got[2])
+        if t not in self.scales:
+            own = self._transfer_raw(t, points)
+            if own is None:
+                return P
+            from tssw.modes.base import warp_rows
+
+            r = max(1, int(round(COHERENT_S * float(fps))))
+
+            def frames(a, b):
+                out = [
+                    (u, self._transfer_raw(u, points))
+                    for u in range(max(a, 0), min(b, n_frames - 1) + 1)
+                ]
+                return [(u, x[0]) for u, x in out if x is not None and len(x[0]) == len(P)]
+
+            # Erosion over +-r then mean over +-r, per row: at most the frame's own scales
+            # in every row (t lies in the window of every frame of its mean), and smooth.
+            eroded = [np.min([w for _, w in frames(u - r, u + r)], axis=0)
+                      for u, _ in frames(t - r, t + r)]  # fmt: skip
+            mean = np.mean(eroded, axis=0)
+            rows = warp_rows(len(P))
+            ok = np.isfinite(S[rows]).all(1) & np.isfinite(P[rows]).all(1)
+            w, det = own
+            for cand in (mean, np.minimum(mean, own[0])):
+                target = (S + cand[:, None] * (P - S))[rows][ok]
+                d = field_min_det(S[rows][ok], target, self.size, within=within)
+                if d >= self.dense_min:
+                    w, det = cand, d
+                    break
+            self._weights[t] = w
+            self.scales[t] = (float(w[rows][ok].min()), det)
+        w = self._weights[t][:, None]
+        return np.where(np.isfinite(S), S + w * (P - S), P)
+
     def limit(self, t: int, S: np.ndarray, P: np.ndarray, anchor=None, movable=None,
               within=None):  # fmt: skip
         """Limited targets (all rows) of frame ``t``.
@@ -472,11 +532,11 @@ class FoldGuard:
         modes (``face_only``): per-row ``A + w (P - A)`` (:meth:`local_scale`; ``anchor`` A
         defaults to ``S``, ``movable`` (len(P),) bool to all rows but ``FIXED_ROWS``,
         ``within`` the polygon the transfer is seen in, e.g. :func:`transfer_region`).
-        With the default anchor (scales 0: no warp at all) each frame starts from the
-        previous frame's scales and the search ends with every row giving way; with
-        another anchor (replacement: the frame's own points, where scales 0 register the
-        whole inner face onto the frame's and fold more, not less) only the local rounds
-        run, from scales 1.
+        With the default anchor (scales 0: no warp at all) the search ends with every row
+        giving way; with another anchor (replacement: the frame's own points, where scales
+        0 register the whole inner face onto the frame's and fold more, not less) only the
+        local rounds run. A transfer anchored on its source points is better served by
+        :meth:`transfer` (coherent over time).
         """
         from tssw.modes.base import warp_rows
 
@@ -492,14 +552,8 @@ class FoldGuard:
             A = S if anchor is None else np.asarray(anchor, dtype=np.float64)
             if t not in self.scales:
                 free = ~np.isin(rows, FIXED_ROWS) if movable is None else np.asarray(movable)[rows]
-                # The previous frame's scales are the start: a face that needed limiting
-                # still does (one or two checks instead of a search), and the scales move
-                # smoothly over time (the template does not jump).
-                own = anchor is None
-                prev = self._weights.get(t - 1) if own else None
-                start = None if prev is None else prev[rows[ok]]
                 w, det = self.local_scale(S[rows][ok], P[rows][ok], free[ok], A[rows][ok],
-                                          within=within, start=start, fallback=own)  # fmt: skip
+                                          within=within, fallback=anchor is None)  # fmt: skip
                 full = np.ones(len(P))
                 full[rows[ok]] = w
                 self._weights[t] = full

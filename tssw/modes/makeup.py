@@ -164,7 +164,7 @@ class MakeupMode:
 
         T = self.template68
         self.template_points = T if clip.forehead is None else np.vstack([T, place_forehead(T)])
-        ok = clip.has_face()
+        ok = self._has_face = clip.has_face()
         mats = np.tile(np.eye(2, 3), (clip.n_frames, 1, 1))
         for t in np.flatnonzero(ok):
             # An affine, not a similarity, fitted on the outline as well as the eyes and nose:
@@ -182,8 +182,17 @@ class MakeupMode:
         P = np.array(Q, dtype=np.float64)
         if self.template is None:
             return P
-        S = pose.apply(self.align[t], self.template_points)
-        return self.guard.limit(t, S, P, within=guard.transfer_region(P))
+        if self._guard_points(t) is None:
+            return P
+        return self.guard.transfer(t, self._guard_points, self.clip.n_frames, self.clip.fps)
+
+    def _guard_points(self, u: int):
+        """(aligned template points, frame points, composited outline) of frame ``u`` for
+        the fold guard, or None without a face."""
+        if not self._has_face[u]:
+            return None
+        P = np.array(self.clip.control_points(u), dtype=np.float64)
+        return pose.apply(self.align[u], self.template_points), P, guard.transfer_region(P)
 
     def source_image(self, t: int, frame: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The template (BGRA: alpha is its skin mask) moved onto frame ``t``'s face."""
