@@ -1,20 +1,23 @@
 """The timeline: thumbnails, playhead, in/out range, marks and keyframes (diamonds); click or
-drag to scrub.
+drag to scrub; drag a keyframe's diamond to move the key (one undo step).
 
 Under the thumbnails, the cache bar (as in Resolve) shows the frames the render cache holds
 edited for the current parameters: playback shows those edited at the clip's rate.
 
 Marks (one colour each): no face, low landmark confidence, hand corrections, high jitter.
 The widget paints from the project model and a dict of thumbnails; it holds no frames.
+Frames are laid out between a left and a right margin (:meth:`Timeline.set_margins`), so that
+frame ``t`` sits at the same screen column as in the curves below (one time axis).
 """
 
 from __future__ import annotations
 
 import numpy as np
 from PySide6.QtCore import QPointF, QRectF, QSize, Qt
-from PySide6.QtGui import QColor, QImage, QPainter, QPen, QPixmap, QPolygonF
+from PySide6.QtGui import QColor, QImage, QPainter, QPen, QPixmap, QPolygonF, QUndoStack
 from PySide6.QtWidgets import QSizePolicy, QWidget
 
+from app.project import undo_params
 from app.project.model import Project
 
 MARK_COLOURS = {
@@ -29,14 +32,17 @@ RULER_H = 14
 CACHE_H = 3
 CACHE_COLOUR = QColor("#42a5f5")
 KEY_COLOUR = QColor("#ffd54f")
+KEY_R = 6  # half-size of a key's diamond, px
 
 
 class Timeline(QWidget):
     """Scrub bar over the whole clip. ``marks()`` lists every marked frame, sorted."""
 
-    def __init__(self, project: Project, parent=None) -> None:
+    def __init__(self, project: Project, stack: QUndoStack | None = None, parent=None) -> None:
         super().__init__(parent)
-        self.project = project
+        self.project, self.stack = project, stack
+        self._key_drag: tuple[int, int] | None = None  # (key frame, frame it is dragged to)
+        self.margins = (0.0, 0.0)  # px left and right of the frames (the curves' axis)
         self.thumbnails: dict[int, QPixmap] = {}
         self.jitter_frames = np.zeros(0, int)
         self.cache_source = None  # callable(n) -> (n,) bool of rendered frames
@@ -101,20 +107,66 @@ class Timeline(QWidget):
         return np.unique(np.concatenate(sets)) if sets else np.zeros(0, int)
 
     # ---- geometry ----------------------------------------------------------------------
+    def set_margins(self, left: float, right: float) -> None:
+        """Lay frames out ``left`` px from the left edge to ``right`` px from the right one
+        (the curves' data area, in a widget as wide as this one and aligned with it)."""
+        margins = (max(0.0, float(left)), max(0.0, float(right)))
+        if margins != self.margins:
+            self.margins = margins
+            self.update()
+
+    def _span(self) -> tuple[float, float]:
+        """The first column and the width of the frames' area."""
+        left, right = self.margins
+        return left, max(self.width() - left - right, 1.0)
+
     def _x(self, t: float) -> float:
         n = max(self.project.frame_count, 1)
-        return (t + 0.5) * self.width() / n
+        x0, w = self._span()
+        return x0 + (t + 0.5) * w / n
 
     def frame_at(self, x: float) -> int:
         n = max(self.project.frame_count, 1)
-        return int(np.clip(np.floor(x / max(self.width(), 1) * n), 0, n - 1))
+        x0, w = self._span()
+        return int(np.clip(np.floor((x - x0) / w * n), 0, n - 1))
+
+    def key_at(self, x: float, y: float) -> int | None:
+        """The key frame whose diamond is under ``(x, y)`` (widget pixels), or None."""
+        if abs(y - (RULER_H + THUMB_H / 2)) > KEY_R + 2:
+            return None
+        keys = [t for t in self.key_frames() if abs(self._x(t) - x) <= KEY_R + 2]
+        return min(keys, key=lambda t: abs(self._x(t) - x)) if keys else None
 
     def mousePressEvent(self, event) -> None:  # noqa: N802
-        self.project.set_frame(self.frame_at(event.position().x()))
+        pos = event.position()
+        t = self.key_at(pos.x(), pos.y()) if self.stack is not None else None
+        if t is not None and event.button() == Qt.MouseButton.LeftButton:
+            self._key_drag = (t, t)
+            self.project.set_frame(t)
+            return
+        self.project.set_frame(self.frame_at(pos.x()))
 
     def mouseMoveEvent(self, event) -> None:  # noqa: N802
-        if event.buttons() & Qt.MouseButton.LeftButton:
-            self.project.set_frame(self.frame_at(event.position().x()))
+        if not event.buttons() & Qt.MouseButton.LeftButton:
+            return
+        if self._key_drag is not None:
+            self._key_drag = (self._key_drag[0], self.frame_at(event.position().x()))
+            self.update()
+            return
+        self.project.set_frame(self.frame_at(event.position().x()))
+
+    def mouseReleaseEvent(self, event) -> None:  # noqa: N802
+        if self._key_drag is None:
+            return
+        (t, to), self._key_drag = self._key_drag, None
+        p = self.project
+        moved = False
+        for (mode, param), keyed in list(p.keyframes.items()):
+            if mode == p.mode and t in keyed:
+                moved |= undo_params.move_key(self.stack, p, mode, param, t, to)
+        if moved:
+            p.set_frame(to)
+        self.update()
 
     # ---- painting ----------------------------------------------------------------------
     def paintEvent(self, event) -> None:  # noqa: N802
@@ -131,8 +183,9 @@ class Timeline(QWidget):
         # In/out range: dim what is outside it.
         x_in, x_out = self._x(p.in_point - 0.5), self._x(p.out_point + 0.5)
         shade = QColor(0, 0, 0, 140)
-        painter.fillRect(QRectF(0, RULER_H, x_in, THUMB_H), shade)
-        painter.fillRect(QRectF(x_out, RULER_H, w - x_out, THUMB_H), shade)
+        x0, span = self._span()
+        painter.fillRect(QRectF(x0, RULER_H, x_in - x0, THUMB_H), shade)
+        painter.fillRect(QRectF(x_out, RULER_H, x0 + span - x_out, THUMB_H), shade)
         painter.setPen(QPen(QColor("#ffeb3b"), 2))
         painter.drawLine(int(x_in), RULER_H, int(x_in), RULER_H + THUMB_H)
         painter.drawLine(int(x_out), RULER_H, int(x_out), RULER_H + THUMB_H)
@@ -168,17 +221,22 @@ class Timeline(QWidget):
         painter.setPen(QPen(QColor("#212121"), 1))
         painter.setBrush(KEY_COLOUR)
         y = RULER_H + THUMB_H / 2
-        for t in self.key_frames():
+        frames = self.key_frames()
+        if self._key_drag is not None:  # the dragged key is drawn where it would land
+            t0, to = self._key_drag
+            frames = [to if t == t0 else t for t in frames]
+        r = KEY_R
+        for t in frames:
             x = self._x(t)
-            painter.drawPolygon(QPolygonF([QPointF(x, y - 6), QPointF(x + 6, y),
-                                           QPointF(x, y + 6), QPointF(x - 6, y)]))  # fmt: skip
+            painter.drawPolygon(QPolygonF([QPointF(x, y - r), QPointF(x + r, y),
+                                           QPointF(x, y + r), QPointF(x - r, y)]))  # fmt: skip
 
     def _paint_ruler(self, painter: QPainter, w: int, n: int) -> None:
         painter.setPen(QColor("#9e9e9e"))
         fps = float(self.project.info.fps) if self.project.info else 25.0
         # A tick every second, labelled every few seconds so labels never collide.
         seconds = n / fps
-        step = max(1, int(np.ceil(seconds / max(w / 60, 1))))
+        step = max(1, int(np.ceil(seconds / max(self._span()[1] / 60, 1))))
         for s in range(0, int(seconds) + 1, step):
             x = self._x(s * fps - 0.5)
             painter.drawLine(int(x), RULER_H - 4, int(x), RULER_H)
@@ -190,15 +248,19 @@ class Timeline(QWidget):
         keys = np.array(sorted(self.thumbnails))
         any_thumb = self.thumbnails[int(keys[0])]
         tw = THUMB_H * any_thumb.width() / max(any_thumb.height(), 1)
-        for i in range(int(np.ceil(w / tw))):
+        x0, span = self._span()
+        painter.save()
+        painter.setClipRect(QRectF(x0, RULER_H, span, THUMB_H))
+        for i in range(int(np.ceil(span / tw))):
             # The thumbnail nearest the slot's centre frame (they arrive as analysis runs).
-            t = self.frame_at((i + 0.5) * tw)
+            t = self.frame_at(x0 + (i + 0.5) * tw)
             k = int(keys[np.argmin(np.abs(keys - t))])
             painter.drawPixmap(
-                QRectF(i * tw, RULER_H, tw, THUMB_H),
+                QRectF(x0 + i * tw, RULER_H, tw, THUMB_H),
                 self.thumbnails[k],
                 QRectF(self.thumbnails[k].rect()),
             )
+        painter.restore()
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
