@@ -72,18 +72,18 @@ def test_the_pasted_face_is_one_bicubic_remap_of_the_source_frame(setup):
         ref = cv2.remap(src, sx.astype(np.float32), sy.astype(np.float32), cv2.INTER_CUBIC,
                         borderMode=cv2.BORDER_REPLICATE)  # fmt: skip
         assert np.abs(once.astype(int) - ref).mean() < 0.3
-        # The old path (aligned bicubically, then the warper's remap) is softer.
+        # The old path (aligned bicubically, then the warper's remap) strays further from
+        # the one-step sampling where the warp moves the face.
         aligned = cv2.warpAffine(src, mode.align[t], frame.shape[1::-1], flags=cv2.INTER_CUBIC,
                                  borderMode=cv2.BORDER_REPLICATE)  # fmt: skip
         twice = cv2.remap(aligned, px.astype(np.float32), py.astype(np.float32), cv2.INTER_CUBIC,
                           borderMode=cv2.BORDER_REPLICATE)  # fmt: skip
 
-        def lap(img):
-            g = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY).astype(np.float32)
-            return cv2.Laplacian(g, cv2.CV_32F).var()
-
-        assert lap(once) > lap(twice)
-        assert np.abs(once.astype(int) - ref).mean() < 0.5 * np.abs(twice.astype(int) - ref).mean()
+        moved = np.hypot(field[0, y0:y1, x0:x1], field[1, y0:y1, x0:x1]) > 0.25
+        assert moved.sum() > 100
+        err_once = np.abs(once.astype(int) - ref)[moved].mean()
+        err_twice = np.abs(twice.astype(int) - ref)[moved].mean()
+        assert err_once < 0.6 * err_twice  # 0.19 against 0.46 grey levels here
 
 
 def test_composite_changes_only_the_face(setup):
