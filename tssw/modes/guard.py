@@ -47,8 +47,10 @@ DENSE_MIN = 0.35
 #: Triangles of quality (4 sqrt(3) area / sum of squared edges, 1 for equilateral) below
 #: this are left out of the triangle check.
 SLIVER = 0.15
-#: Transfer modes: the hull checked is the targets' shrunk by this about its centre.
+#: Transfer modes, FoldGuard.scale only: the hull checked is the targets' shrunk by this.
 FACE_SHRINK = 0.85
+#: Transfer modes: the composited face's outline checked is grown by this about its centre.
+FACE_GROW = 0.04
 #: Transfer modes: at most this many rounds of letting the points near a fold give way.
 LOCAL_STEPS = 4
 #: Transfer modes: rows that give way last (brows, eye corners, lips: where makeup must
@@ -309,6 +311,20 @@ def jacobian_det(field: np.ndarray) -> np.ndarray:
     return (1 + dfx_dx) * (1 + dfy_dy) - dfx_dy * dfy_dx
 
 
+def transfer_region(P: np.ndarray, grow: float = FACE_GROW) -> np.ndarray:
+    """Outline (M, 2) of the face a transfer mode composites, from its (68 + F, 2) targets:
+    the jaw and the forehead rows (or the lifted brows, :func:`blending.face_outline`),
+    grown by ``grow`` about its centre (the composite's mask follows the raw landmarks, a
+    pixel or two off the smoothed ones, and the check samples every few pixels)."""
+    from tssw.modes.blending import face_outline
+
+    forehead = P[68:75] if len(P) >= 75 else None
+    out = face_outline(P[:68], forehead)
+    out = out[np.isfinite(out).all(axis=1)]
+    c = out.mean(axis=0)
+    return c + (1.0 + grow) * (out - c)
+
+
 class FoldGuard:
     """Per-frame limiter of a mode's targets, with a report of what it did.
 
@@ -321,7 +337,8 @@ class FoldGuard:
     def __init__(self, tri_min: float = TRI_MIN, dense_min: float = DENSE_MIN, face_only=False):
         self.tri_min, self.dense_min = tri_min, dense_min
         # Transfer modes (makeup, replacement) show the warped image only inside the face:
-        # there only the field inside the targets' hull is checked, and no triangle check.
+        # there only the field inside that face (transfer_region) is checked, and no
+        # triangle check.
         self.face_only = bool(face_only)
         self.size = None
         self.clip = self.edit = None
@@ -379,15 +396,19 @@ class FoldGuard:
             s, det = 0.0, 1.0
         return s, det
 
-    def local_scale(self, S, P, movable=None, anchor=None) -> tuple[np.ndarray, float]:
+    def local_scale(self, S, P, movable=None, anchor=None, within=None, fallback=True):
         """Per-row scales (K,) for a transfer: only the points near a fold give way.
 
         A row with scale ``w`` gets the target ``A + w (P - A)``, ``A`` the ``anchor``
         (K, 2) (None: ``S``, i.e. the row's displacement shrinks). ``movable`` (K,) bool
         marks the rows that may give way (None: all): makeup keeps the template's eyes,
         brows and lips registered while a jaw point a turned face cannot reach is let go
-        part of the way. Returns (scales, minimum determinant); the determinant may stay
-        below the bound when only fixed rows fold.
+        part of the way. ``within`` (M, 2): the polygon whose hull the transfer is seen in
+        (None: the targets' hull shrunk by ``FACE_SHRINK``). After ``LOCAL_STEPS`` local
+        rounds (``fallback``) the movable rows' scales, then all, shrink together (secant
+        steps, as :meth:`scale`, at most 8 each) until the field passes; with an anchor of
+        ``S`` it passes by then on the clips tried (scales 0 are no warp). Returns (scales,
+        minimum determinant).
         """
         A = S if anchor is None else anchor
         w = np.ones(len(P))
@@ -395,25 +416,127 @@ class FoldGuard:
         # Rows not marked movable still give way, but slowly: only where the movable ones
         # near a fold cannot undo it (a torn eye is worse than a slightly shifted one).
         give = np.where(free, 0.5, 0.7)
-        c = P.mean(axis=0)
-        within = c + FACE_SHRINK * (P - c)
-        det, at = field_min_det(S, P, self.size, within=within, where=True)
+        if within is None:
+            c = P.mean(axis=0)
+            within = c + FACE_SHRINK * (P - c)
+
+        def check(w):
+            return field_min_det(S, A + w[:, None] * (P - A), self.size, within=within,
+                                 where=True)  # fmt: skip
+
+        det, at = check(w)
         for _ in range(LOCAL_STEPS):
             if det >= self.dense_min or at is None:
-                break
+                return w, det
             d = np.linalg.norm(P - np.asarray(at), axis=1)
             near = np.argsort(d)[:4]
             w[near] *= give[near]
-            det, at = field_min_det(S, A + w[:, None] * (P - A), self.size, within=within,
-                                    where=True)  # fmt: skip
+            det, at = check(w)
+        if not fallback:
+            return w, det
+        # Still folding: the points near it are not the whole cause (a turned face's
+        # outline pulls on the whole side). The movable rows give way together first, by
+        # one factor, then (if they alone cannot undo it) every row.
+        aim = self.dense_min + 0.03
+        for rows in (free, np.ones(len(P), bool)):
+            for _ in range(8):
+                if det >= self.dense_min or at is None:
+                    return w, det
+                k = min(max((1.0 - aim) / max(1.0 - det, 1e-6), 0.1), 0.9)
+                w = np.where(rows, w * k, w)
+                det, at = check(w)
+                if rows.all() or w[rows].max() > 0.02:
+                    continue
+                break
         return w, det
 
-    def limit(self, t: int, S: np.ndarray, P: np.ndarray, anchor=None, movable=None):
+    def _transfer_raw(self, u: int, points):
+        """Frame ``u``'s own per-row scales (len(P),) and determinant (cached), searched
+        from 1 with the fallback; None without a face (``points(u)`` None)."""
+        if u not in self.raw:
+            from tssw.modes.base import warp_rows
+
+            got = points(u)
+            self.raw[u] = None
+            if got is not None:
+                S, P, within = got
+                rows = warp_rows(len(P))
+                ok = np.isfinite(S[rows]).all(1) & np.isfinite(P[rows]).all(1)
+                if ok.sum() >= 3:
+                    free = ~np.isin(rows, FIXED_ROWS)
+                    w, det = self.local_scale(S[rows][ok], P[rows][ok], free[ok], within=within)
+                    full = np.ones(len(P))
+                    full[rows[ok]] = w
+                    self.raw[u] = (full, det)
+        return self.raw[u]
+
+    def transfer(self, t: int, points, n_frames: int, fps: float) -> np.ndarray:
+        """Limited targets (all rows) of frame ``t`` of a transfer anchored on its source
+        points (makeup), temporally coherent and the same in whatever order frames come.
+
+        ``points(u) -> (S, P, within)`` gives frame ``u``'s source points, targets (68 + F,
+        2) and composited outline (:func:`transfer_region`), or None without a face. Every
+        frame's own scales (:meth:`local_scale`, cached) are eroded over ``+-r`` frames and
+        the erosions averaged over ``+-r`` (``r`` = :data:`COHERENT_S` seconds), per row, as
+        the geometric modes' scale: at most the frame's own scale in every row, and smooth.
+        Frame ``t`` applies that when its field passes, else the minimum with its own
+        scales, else its own. On the shared clip the per-frame search alone let the
+        template's jaw points jump by up to 0.76 of their way between frames (added flicker
+        0.099); the coherent scales move at most 0.05 a frame (flicker 0.053). A frame
+        asked for cold costs the search on ``4 r + 1`` frames (158 ms at 720p, 25 fps), the
+        next one a single search.
+        """
+        got = points(t)
+        if got is None:
+            raise ValueError(f"frame {t} has no face to limit")
+        S, P, within = (np.asarray(got[0], np.float64), np.asarray(got[1], np.float64), got[2])
+        if t not in self.scales:
+            own = self._transfer_raw(t, points)
+            if own is None:
+                return P
+            from tssw.modes.base import warp_rows
+
+            r = max(1, int(round(COHERENT_S * float(fps))))
+
+            def frames(a, b):
+                out = [
+                    (u, self._transfer_raw(u, points))
+                    for u in range(max(a, 0), min(b, n_frames - 1) + 1)
+                ]
+                return [(u, x[0]) for u, x in out if x is not None and len(x[0]) == len(P)]
+
+            # Erosion over +-r then mean over +-r, per row: at most the frame's own scales
+            # in every row (t lies in the window of every frame of its mean), and smooth.
+            eroded = [np.min([w for _, w in frames(u - r, u + r)], axis=0)
+                      for u, _ in frames(t - r, t + r)]  # fmt: skip
+            mean = np.mean(eroded, axis=0)
+            rows = warp_rows(len(P))
+            ok = np.isfinite(S[rows]).all(1) & np.isfinite(P[rows]).all(1)
+            w, det = own
+            for cand in (mean, np.minimum(mean, own[0])):
+                target = (S + cand[:, None] * (P - S))[rows][ok]
+                d = field_min_det(S[rows][ok], target, self.size, within=within)
+                if d >= self.dense_min:
+                    w, det = cand, d
+                    break
+            self._weights[t] = w
+            self.scales[t] = (float(w[rows][ok].min()), det)
+        w = self._weights[t][:, None]
+        return np.where(np.isfinite(S), S + w * (P - S), P)
+
+    def limit(self, t: int, S: np.ndarray, P: np.ndarray, anchor=None, movable=None,
+              within=None):  # fmt: skip
         """Limited targets (all rows) of frame ``t``.
 
         Geometric modes: ``S + s (P - S)`` with the frame's guard scale ``s``. Transfer
         modes (``face_only``): per-row ``A + w (P - A)`` (:meth:`local_scale`; ``anchor`` A
-        defaults to ``S``, ``movable`` (len(P),) bool to all rows but ``FIXED_ROWS``).
+        defaults to ``S``, ``movable`` (len(P),) bool to all rows but ``FIXED_ROWS``,
+        ``within`` the polygon the transfer is seen in, e.g. :func:`transfer_region`).
+        With the default anchor (scales 0: no warp at all) the search ends with every row
+        giving way; with another anchor (replacement: the frame's own points, where scales
+        0 register the whole inner face onto the frame's and fold more, not less) only the
+        local rounds run. A transfer anchored on its source points is better served by
+        :meth:`transfer` (coherent over time).
         """
         from tssw.modes.base import warp_rows
 
@@ -429,7 +552,8 @@ class FoldGuard:
             A = S if anchor is None else np.asarray(anchor, dtype=np.float64)
             if t not in self.scales:
                 free = ~np.isin(rows, FIXED_ROWS) if movable is None else np.asarray(movable)[rows]
-                w, det = self.local_scale(S[rows][ok], P[rows][ok], free[ok], A[rows][ok])
+                w, det = self.local_scale(S[rows][ok], P[rows][ok], free[ok], A[rows][ok],
+                                          within=within, fallback=anchor is None)  # fmt: skip
                 full = np.ones(len(P))
                 full[rows[ok]] = w
                 self._weights[t] = full
