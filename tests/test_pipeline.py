@@ -47,8 +47,10 @@ def test_landmarks_found_and_cached(cache, seq):
     assert np.isfinite(seq.forehead[seq.found]).all()
     assert len(list(cache.glob("*.json"))) == 1
     again = clip_landmarks(SAMPLE)
-    # the JSON cache keeps points to 1/1000 px
-    np.testing.assert_allclose(again.points, seq.points, atol=1e-3)
+    # the render that tracked got exactly what every later render gets from the cache (the
+    # file's 1/1000 px): a rounding difference used to move discrete choices downstream
+    for name in ("points", "forehead", "confidence", "point_confidence"):
+        np.testing.assert_array_equal(getattr(again, name), getattr(seq, name), err_msg=name)
 
 
 def test_c_one_leaves_every_frame_bit_exact(seq):

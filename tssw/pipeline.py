@@ -229,7 +229,7 @@ def clip_landmarks(path, *, landmarks=None, progress=None, cancel=None, use_cach
     seq = track_video(path, progress=progress, cancel=cancel)
     if use_cache:
         cache.store(seq, key)
-    return seq
+    return io.round_trip(seq, info, path)  # the same points as any later render gets
 
 
 def parse_range(text: str | None, n_frames: int) -> tuple[int, int]:

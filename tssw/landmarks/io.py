@@ -89,6 +89,21 @@ def save_json(seq: LandmarkSequence, path: str) -> None:
     _atomic_write(path, lambda fh: json.dump(doc, fh, separators=(",", ":")))
 
 
+def round_trip(seq: LandmarkSequence, video_info=None, video_path: str | None = None):
+    """``seq`` as a saved file gives it back: points at the file's precision (1/1000 px).
+
+    A render that tracks gets these, so it equals every later render from the cache or a
+    saved file: on the split bench a 0.0005 px difference had moved a discrete choice
+    (neutral frame, guard) and the first render differed by up to 21 grey levels.
+    """
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="tssw-lm-") as tmp:
+        path = os.path.join(tmp, "track.json")
+        save_json(seq, path)
+        return load_json(path, video_info, video_path)
+
+
 def _point_confidence_json(seq: LandmarkSequence, t: int) -> dict:
     """Frame ``t``'s per-point confidence, written only where it differs from the frame's
     confidence (most frames: the file stays small)."""
