@@ -96,7 +96,7 @@ def _triangles(src: np.ndarray, n_points: int, fixed: np.ndarray | None) -> np.n
 
 
 def triangle_limit(
-    S: np.ndarray, P: np.ndarray, ring: np.ndarray, lo: float = TRI_MIN, tri=None
+    S: np.ndarray, P: np.ndarray, ring: np.ndarray, lo: float = TRI_MIN, tri=None, checked=None
 ) -> float:
     """Largest ``s`` in [0, 1] keeping every triangle's area ratio in ``[lo, 1/lo]``.
 
@@ -105,6 +105,8 @@ def triangle_limit(
     S, P : (K, 2) finite source points and targets.
     ring : (R, 2) fixed points (zero displacement) around the face.
     tri : (M, 3) int rows of ``S``, or None: the triangles checked (see :func:`_triangles`).
+    checked : (M, 3) int rows of ``S`` and the ring: the checked triangles already found
+        by :func:`_triangles` (``tri`` is then not used).
     """
     src = np.vstack([S, ring])
     d = np.vstack([P - S, np.zeros_like(ring)])
@@ -112,7 +114,7 @@ def triangle_limit(
         return 1.0
     # Slivers (e.g. a closed mouth's inner lips) flip under any motion without the smooth
     # field folding: only well-shaped triangles are checked.
-    tri = _triangles(src, len(S), tri)
+    tri = _triangles(src, len(S), tri) if checked is None else checked
     a0 = _tri_areas(src, tri)
     p0, p1, p2 = (src[tri[:, i]] for i in range(3))
     f0, f1, f2 = (d[tri[:, i]] for i in range(3))
@@ -141,13 +143,13 @@ def triangle_limit(
     return best
 
 
-def max_gradient(S: np.ndarray, P: np.ndarray, ring: np.ndarray, tri=None) -> float:
+def max_gradient(S: np.ndarray, P: np.ndarray, ring: np.ndarray, tri=None, checked=None) -> float:
     """Largest spectral norm of the piecewise-linear gradient of ``P - S`` over the
     checked triangles (:func:`_triangles`) of ``S`` and the fixed ``ring`` (zero
     displacement)."""
     src = np.vstack([S, ring])
     d = np.vstack([P - S, np.zeros_like(ring)])
-    tri = _triangles(src, len(S), tri)
+    tri = _triangles(src, len(S), tri) if checked is None else checked
     if not len(tri):
         return np.inf
     E = np.stack([src[tri[:, 1]] - src[tri[:, 0]], src[tri[:, 2]] - src[tri[:, 0]]], -1)
@@ -379,10 +381,11 @@ class FoldGuard:
         s = 1.0
         if not self.face_only:
             ring = face_region(np.vstack([S, P]), H, W, LEVEL).ring
-            g = max_gradient(S, P, ring, tri)
+            checked = _triangles(np.vstack([S, ring]), len(S), tri)  # one Delaunay for both
+            g = max_gradient(S, P, ring, checked=checked)
             if g < FAST_GRADIENT:
                 return 1.0, (1.0 - g) ** 2
-            s = triangle_limit(S, P, ring, self.tri_min, tri)
+            s = triangle_limit(S, P, ring, self.tri_min, checked=checked)
         det = field_min_det(S, S + s * (P - S), self.size, within=within)
         # det(s) = 1 + s tr(grad f) + s^2 det(grad f) is close to linear in s: secant steps
         # from (0, 1) aim a little above the bound, then halve if that still fails.
