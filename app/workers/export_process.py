@@ -22,8 +22,10 @@ from tssw.errors import Cancelled, TsswError
 
 def _child(job: dict, messages, cancel) -> None:
     """The child's body: landmarks to a temporary JSON file, then ``render`` with them."""
-    try:  # below the editor: the user's interaction comes first
-        os.nice(5)
+    # Well below the editor: its 3 busy threads (and x264's) would otherwise take turns
+    # with the GUI thread on the cores; the render-ahead thread sits at the same level.
+    try:
+        os.nice(10)
     except (AttributeError, OSError):
         pass
     from app.workers.engine import mode_kwargs, spec_sequence

@@ -78,6 +78,7 @@ class Session(QObject):
         self.render.failed.connect(lambda text: self.status.emit(f"render cache: {text}"))
         self.playing = False  # set by the window's playback: cached frames skip previews
         self.exporting = False  # rendering ahead waits while an export runs
+        self._warp_resume = False  # the curves' run was stopped by an export
         self._render_timer = QTimer(self, singleShot=True, interval=400)
         self._last_move = (-1, 0.0)  # (frame, time) of the last playhead move
         self._scrub_timer = QTimer(self, singleShot=True, interval=int(1e3 * SCRUB_GAP_S))
@@ -303,13 +304,21 @@ class Session(QObject):
             self._render_timer.start()
 
     def set_exporting(self, on: bool) -> None:
-        """While an export runs it has the cores: rendering ahead stops, and resumes after."""
+        """While an export runs it has the cores: rendering ahead and the per-frame curves
+        (both in this process, holding the GIL the GUI thread needs) stop, and resume after."""
         self.exporting = bool(on)
         if on:
             self._render_timer.stop()
             self.render.stop_rendering()
+            self._warp_timer.stop()
+            if self.warp_worker is not None:
+                self._abandon_warp()
+                self._warp_resume = True
         else:
             self._render_timer.start()
+            if self._warp_resume:  # the curves were stopped for the export
+                self._warp_resume = False
+                self._warp_timer.start()
 
     def set_playing(self, on: bool) -> None:
         self.playing = bool(on)
@@ -336,17 +345,23 @@ class Session(QObject):
                           p.current_frame)  # fmt: skip
 
     # ---- warp analysis (per-frame curves) ------------------------------------------------
+    def _abandon_warp(self) -> None:
+        """Stop the curves' run without waiting for it (it stops at its next frame); its
+        remaining messages are no longer wanted."""
+        old, self.warp_worker = self.warp_worker, None
+        old.yielded.disconnect()
+        old.finished.disconnect()
+        old.quit()
+
     def start_warp_analysis(self) -> None:
         if self.warp_worker is not None:
-            # Abandon the old run without waiting for it (it stops at its next frame);
-            # its remaining messages are no longer wanted.
-            old, self.warp_worker = self.warp_worker, None
-            old.yielded.disconnect()
-            old.finished.disconnect()
-            old.quit()
+            self._abandon_warp()
         spec = self.spec()
         info = self.project.info
         if spec is None or info is None or self.analysis_worker is not None:
+            return
+        if self.exporting:
+            self._warp_resume = True  # after the export
             return
         if self.missing_input():
             return  # the mode cannot edit anything yet: no curves to compute
