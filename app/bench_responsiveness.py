@@ -5,8 +5,9 @@
 A 720p clip is made from the bundled sample (upscaled, written with the engine's H.264
 writer), opened in the real window, analysed, then:
 
-- slider-to-preview latency: alpha is changed, the time until the first preview stage and
-  until the full warm-up preview reach the GUI thread;
+- slider-to-preview latency: the expression's c is changed (from the slider's setValue), the
+  time until the first preview stage and the final one reach the GUI thread (the same at
+  the default per-frame method); then alpha, which only the TSSW methods use;
 - scrub latency: random frames are requested, the time until each is shown;
 - the longest GUI-thread stall, from a 5 ms QTimer watchdog running throughout;
 - window-size sweep: the window is resized in 25 px steps (widths 900-1900, heights
@@ -90,6 +91,23 @@ def _scrub(app, win, count: int, seed: int = 1) -> list[float]:
         wait(app, lambda t=t: shown.get("t") == t, 10)
         times.append(1e3 * (time.perf_counter() - t0))
     return times
+
+
+def _slider_moves(app, s, slider, values) -> tuple[list[float], list[float]]:
+    """Milliseconds from each slider value to the first preview stage with it, and to the
+    final stage (the whole warm-up of a TSSW method; the same for a per-frame method)."""
+    first, full = [], []
+    for v in values:
+        t0 = time.perf_counter()
+        slider.setValue(v)
+        spec = s.spec()
+        wait(app, lambda spec=spec: s._last_answered is not None
+             and s._last_answered.preview == spec, 10)  # fmt: skip
+        first.append(1e3 * (time.perf_counter() - t0))
+        wait(app, lambda: s.result.warmup >= s.warmup or s.result.reused_state, 10)
+        full.append(1e3 * (time.perf_counter() - t0))
+        wait(app, lambda: False, 0.05)  # let the user "pause" between moves
+    return first, full
 
 
 def long_gop_figures(app, folder: str, fallback_720p: str, quick: bool) -> dict:
@@ -263,19 +281,15 @@ def main(argv=None) -> int:
     # Slider -> preview, at a frame well inside the clip.
     win.project.set_frame(20)
     wait(app, lambda: s.result is not None and s.result.t == 20, 30)
-    first, full = [], []
     n = 4 if args.quick else 12
-    for k in range(n):
-        win.solver_panel.alpha.setValue(0.5 + 0.25 * (k + 1))
-        t0 = time.perf_counter()
-        spec = s.spec()
-        wait(app, lambda spec=spec: s._last_answered is not None
-             and s._last_answered.preview == spec, 10)  # fmt: skip
-        first.append(1e3 * (time.perf_counter() - t0))
-        wait(app, lambda: s.result.warmup >= s.warmup or s.result.reused_state, 10)
-        full.append(1e3 * (time.perf_counter() - t0))
-        wait(app, lambda: False, 0.05)  # let the user "pause" between moves
-    warm = s.result.warmup
+    c_slider = win.mode_panel.controls["expression"]["c"]
+    # The mode's strength changes the edited frame at any method; alpha only where the
+    # method's warper uses it (TSSW), so at the default (per-frame MBA) nothing recomputes.
+    first, full = _slider_moves(app, s, c_slider, [1.2 + 0.1 * (k % 2) + 0.02 * k
+                                                   for k in range(n)])  # fmt: skip
+    first_alpha, _ = _slider_moves(app, s, win.solver_panel.alpha,
+                                   [0.5 + 0.25 * (k + 1) for k in range(n)])  # fmt: skip
+    method = win.project.method
 
     # Scrub: random frames, time until shown.
     scrub = _scrub(app, win, 6 if args.quick else 20, seed=0)
@@ -288,7 +302,8 @@ def main(argv=None) -> int:
         "clip": "1280x720 H.264, made from the bundled sample",
         "slider_first_preview_ms_median": float(np.median(first)),
         "slider_full_preview_ms_median": float(np.median(full)),
-        "full_warmup_frames": int(warm),
+        "alpha_slider_first_preview_ms_median": float(np.median(first_alpha)),
+        "method": method,
         "scrub_frame_ms_median": float(np.median(scrub)),
         "scrub_frame_ms_max": float(np.max(scrub)),
         "longest_gui_stall_ms": 1e3 * stall,
@@ -300,10 +315,17 @@ def main(argv=None) -> int:
         "window_sweep_max_viewer_resizes": sweep_worst,
     }
     print("TSSW Studio responsiveness at 720p (2 shared cores; medians)")
+    from tssw.pipeline import method_spec
+
+    per_frame = method_spec(method)[1] != "tssw"
     print(f"  slider -> first preview  {figures['slider_first_preview_ms_median']:7.1f} ms "
-          "(target 50; fast stage, shorter warm-up)")  # fmt: skip
-    print(f"  slider -> full preview   {figures['slider_full_preview_ms_median']:7.1f} ms "
-          f"({warm} warm-up frames)")  # fmt: skip
+          f"(target 50; expression c, method {method}"
+          f"{', per-frame: no warm-up' if per_frame else ', fast stage, shorter warm-up'})")  # fmt: skip
+    if not per_frame:
+        print(f"  slider -> full preview   {figures['slider_full_preview_ms_median']:7.1f} ms "
+              f"({s.warmup} warm-up frames)")  # fmt: skip
+    print(f"  alpha slider -> preview  {figures['alpha_slider_first_preview_ms_median']:7.1f} ms "
+          f"({'unused by the per-frame MBA: the frame on screen is the answer' if per_frame else 'TSSW'})")  # fmt: skip
     print(f"  scrub -> frame shown     {figures['scrub_frame_ms_median']:7.1f} ms "
           f"(max {figures['scrub_frame_ms_max']:.1f}; target 50)")  # fmt: skip
     print(

@@ -86,8 +86,13 @@ def test_cached_range_plays_all_edited_at_the_clip_rate(qtbot, window, tmp_path)
     # No audio output on CI/offscreen: the reason is known and playback went on without it.
     assert win.playback.audio.available or win.playback.audio.reason
 
-    # A parameter change makes every cached frame stale at once, then they are re-rendered.
+    # alpha is not used by the default method's per-frame MBA: moving it keeps the cache.
+    assert p.method == "smooth"
     win.solver_panel.alpha.setValue(p.alpha + 0.3)
+    assert _cached(win)[A : B + 1].all() and win.session.render.frame(A) is not None
+    # A change of the edit makes every cached frame stale at once, then they are re-rendered.
+    c = win.mode_panel.controls["expression"]["c"]
+    c.setValue(c.value() + 0.3)
     assert not _cached(win).any()
     assert win.session.render.frame(A) is None
     qtbot.waitUntil(lambda: _cached(win)[A : A + 5].all(), timeout=60_000)

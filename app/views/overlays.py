@@ -100,6 +100,12 @@ class LatticeOverlay(QGraphicsPathItem):
         """Draw an ``shape = (m, n)`` lattice with ``spacing`` px; if ``field`` (2, H, W) is
         given the nodes are moved by minus the backward displacement, so the grid shows
         where the warp carries it."""
+        if not self.isVisible():
+            # Hidden (the default): drawn when shown. Building the path costs ~8 ms of the
+            # GUI thread at 720p, paid on every preview otherwise.
+            self._pending, self._drawn = (shape, spacing, field), None
+            return
+        self._pending = None
         key = (shape, spacing) if field is None else None
         if key is not None and key == getattr(self, "_drawn", None):
             return  # the same flat grid: ~17 ms a frame at 720p saved during playback
@@ -122,6 +128,13 @@ class LatticeOverlay(QGraphicsPathItem):
                     for x, y in zip(row_x[1:], row_y[1:], strict=True):
                         path.lineTo(x, y)
         self.setPath(path)
+
+    def itemChange(self, change, value):  # noqa: N802 (Qt API)
+        if change == QGraphicsItem.GraphicsItemChange.ItemVisibleHasChanged and value:
+            pending = getattr(self, "_pending", None)
+            if pending is not None:
+                self.set_grid(*pending)
+        return super().itemChange(change, value)
 
 
 class PointsEditor(QGraphicsObject):

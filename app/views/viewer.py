@@ -146,8 +146,13 @@ class FrameViewer(QGraphicsView):
             self.divider.setLine(0, 0, 0, h)
             self.divider.setPos(self._split_x, 0)
             self._fit_pending = True
-        self.base.setPixmap(to_pixmap(original))
-        self.top.setPixmap(to_pixmap(edited if edited is not None else original))
+        # A new preview of the frame on screen (a slider move) brings the same original
+        # array: its pixmap is kept, not converted again (~3 ms of the GUI thread at 720p).
+        if original is not getattr(self, "_base_array", None):
+            self._base_array = original
+            self._base_pixmap = to_pixmap(original)
+        self.base.setPixmap(self._base_pixmap)
+        self.top.setPixmap(self._base_pixmap if edited is None else to_pixmap(edited))
         self._apply_view()
         if self._fit_pending and self.isVisible():
             self.fit()

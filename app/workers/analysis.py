@@ -171,14 +171,18 @@ def retrack(path: str, k: int, stop: int, points: np.ndarray, fps: float):
         reader.close()
 
 
-def warp_analysis(spec, size: tuple[int, int], fps: float, level: int = 6):
+def warp_analysis(spec, size: tuple[int, int], fps: float, level: int = 6, pause=None):
     """Run the warper through the whole clip for the per-frame curves.
 
     Yields ``("warp", t, cg_iterations, residual_rms, jitter)`` per frame with a face:
     ``jitter`` is the RMS over the ROI of the change of the displacement field from the
     previous frame (px), the quantity TSSW is meant to keep small. Only geometric modes
-    are analysed (they need no pixels); other modes yield nothing.
+    are analysed (they need no pixels); other modes yield nothing. While ``pause()`` is
+    true (the user is scrubbing or moving a slider) it waits, yielding ``("paused",)``
+    every 50 ms so it can still be stopped.
     """
+    import time
+
     from tssw.modes.base import GeometricMode
 
     clip = method_clip(spec, size, fps)
@@ -191,6 +195,9 @@ def warp_analysis(spec, size: tuple[int, int], fps: float, level: int = 6):
     has_face = clip.has_face()
     prev = None
     for t in range(clip.n_frames):
+        while pause is not None and pause():
+            time.sleep(0.05)
+            yield ("paused",)
         if not has_face[t]:
             warper.reset()
             prev = None

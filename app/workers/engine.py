@@ -148,6 +148,15 @@ class PreviewSpec:
     def warp_key(self) -> tuple:
         return self.mode_key() + (self.alpha, self.beta, self.method)
 
+    def output_key(self) -> tuple:
+        """What the edited frames depend on: :meth:`warp_key` without alpha and beta when
+        the method's warper does not use them (the per-frame MBA of ``smooth``, the default,
+        and ``mba``), so moving those sliders there re-renders nothing."""
+        from tssw.pipeline import method_spec
+
+        solver = (self.alpha, self.beta) if method_spec(self.method)[1] != "mba" else ()
+        return self.mode_key() + (self.method, *solver)
+
 
 @dataclass(frozen=True)
 class FrameRequest:

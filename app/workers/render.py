@@ -24,8 +24,12 @@ DISK_BYTES = 3072 * MiB
 def spec_fingerprint(spec: PreviewSpec) -> str:
     """What a rendered frame depends on (the MBA comparison, the preview's warm-up and
     the version do not count: an undo back to cached parameters hits)."""
+    from tssw.pipeline import method_spec
+
+    # alpha and beta only where the method's warper uses them (see PreviewSpec.output_key)
+    solver = (spec.alpha, spec.beta) if method_spec(spec.method)[1] != "mba" else ()
     return fingerprint(
-        spec.mode, spec.mode_params, spec.alpha, spec.beta, spec.method, spec.points,
+        spec.mode, spec.mode_params, solver, spec.method, spec.points,
         spec.forehead_anchors, spec.keyframes,
     )  # fmt: skip
 

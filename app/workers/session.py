@@ -23,6 +23,8 @@ from app.workers.threads import PreviewService, start_generator, wait_for
 
 #: Playhead moves closer together than this are a scrub: previews wait until it rests.
 SCRUB_GAP_S = 0.25
+#: After a request the curves' analysis waits this long for the user to stop.
+INTERACTIVE_S = 0.5
 
 
 class Session(QObject):
@@ -92,7 +94,12 @@ class Session(QObject):
         self._spec_cache: tuple[int, tuple, PreviewSpec] | None = None
         self.last_latency_ms = {"frame": np.nan, "preview": np.nan, "preview_full": np.nan}
         self._last_answered = None
+        self._result_spec: PreviewSpec | None = None  # the spec ``result`` was computed for
         self._missing = ""
+        # Until this time (perf_counter) the user is moving something: the curves' warp
+        # analysis waits, so the cores go to the frames and previews asked for.
+        self._interactive_until = 0.0
+        self._warp_run_key = self._warp_done_key = None  # output keys of the curves
         p = self.project
         p.frame_changed.connect(lambda _: self.request())
         p.frame_changed.connect(self._render_follows)
@@ -151,6 +158,7 @@ class Session(QObject):
         self.stop_workers()
         self.undo.clear()
         self.original, self.original_t, self.result = None, -1, None
+        self._result_spec = self._warp_done_key = None
         self.render.reset()
         self.proxy_in_use = False
         self.project.set_clip(info)
@@ -354,9 +362,12 @@ class Session(QObject):
         old.quit()
 
     def start_warp_analysis(self) -> None:
+        spec = self.spec()
+        if (spec is not None and self.warp_worker is None
+                and self._warp_done_key == spec.output_key()):  # fmt: skip
+            return  # the curves are those of these parameters (alpha moved under MBA)
         if self.warp_worker is not None:
             self._abandon_warp()
-        spec = self.spec()
         info = self.project.info
         if spec is None or info is None or self.analysis_worker is not None:
             return
@@ -366,12 +377,15 @@ class Session(QObject):
         if self.missing_input():
             return  # the mode cannot edit anything yet: no curves to compute
         self.warp_started.emit()
+        self._warp_run_key = spec.output_key()
         self.warp_worker = start_generator(
             analysis.warp_analysis,
             spec,
             (info.height, info.width),
             float(info.fps),
-            on_yield=self.warp_value.emit,
+            6,
+            self._user_interacting,
+            on_yield=lambda item: item[0] == "warp" and self.warp_value.emit(item),
             on_error=lambda exc: self.status.emit(f"warp analysis: {exc}"),
             on_done=self._warp_finished,
         )
@@ -381,7 +395,13 @@ class Session(QObject):
 
     def _warp_finished(self) -> None:
         self.warp_worker = None
+        self._warp_done_key = self._warp_run_key
         self.warp_done.emit()
+
+    def _user_interacting(self) -> bool:
+        """True while the user moves the playhead or a parameter (called off the GUI
+        thread: reads one float)."""
+        return time.perf_counter() < self._interactive_until
 
     # ---- preview requests ----------------------------------------------------------------
     def spec(self) -> PreviewSpec | None:
@@ -440,6 +460,17 @@ class Session(QObject):
         if spec is not None and self.playing and self.render.frame(t) is not None:
             spec = None  # playing a rendered frame: only the original is needed
         now = time.perf_counter()
+        self._interactive_until = now + INTERACTIVE_S
+        if spec is not None and t == self.original_t and self.original is not None:
+            # A parameter moved on the frame on screen: no need to fetch the frame again.
+            self._scrub_timer.stop()
+            if self._shown_is(spec, t):
+                # Nothing the edited frame depends on changed: it is already the answer.
+                self._last_answered = FrameRequest(t, spec, now)
+                self.last_latency_ms["preview"] = 0.0
+                return
+            self.preview.request_preview(FrameRequest(t, spec, now))
+            return
         last_t, last = self._last_move
         if t != last_t:
             self._last_move = (t, now)
@@ -451,6 +482,14 @@ class Session(QObject):
                 return
         self._scrub_timer.stop()
         self.preview.request(FrameRequest(t, spec, now))
+
+    def _shown_is(self, spec: PreviewSpec, t: int) -> bool:
+        """True when the preview on screen is frame ``t`` rendered as ``spec`` renders it."""
+        r, done = self.result, self._result_spec
+        if r is None or r.t != t or done is None or done.compare_mba != spec.compare_mba:
+            return False
+        final = r.per_frame or r.reused_state or r.warmup >= spec.warmup
+        return final and done.output_key() == spec.output_key()
 
     def _scrub_rested(self) -> None:
         p = self.project
@@ -508,5 +547,5 @@ class Session(QObject):
             self.last_latency_ms["preview"] = latency  # the first (fast) stage
         if result.warmup >= self.warmup or result.reused_state:
             self.last_latency_ms["preview_full"] = latency
-        self.result = result
+        self.result, self._result_spec = result, request.preview
         self.preview_shown.emit(request, result)
