@@ -34,6 +34,7 @@ from app.window_playback import PlaybackWiring
 from app.window_queue import QueueActions
 from app.window_transport import TransportActions
 from app.workers.playback import Playback
+from app.workers.provisional import PROVISIONAL
 from app.workers.session import Session
 from tssw.errors import TsswError
 
@@ -269,6 +270,8 @@ class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, QM
             warm = f"warm-up {result.warmup} frames (MBA at t-{result.warmup})"
             if getattr(result, "per_frame", False):
                 warm = "smoothed track, per-frame warp (the export's frame)"
+            if result.provisional:
+                warm = PROVISIONAL
             elif result.reused_state:
                 warm = f"continued from frame {result.t - 1} ({result.warmup} warm-up frames)"
             text = (
@@ -277,6 +280,8 @@ class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, QM
                 f"{result.compute_ms:.0f} ms"
             )
         self.solver_panel.status.setText(text)
+        if result.provisional and not self.statusBar().currentMessage():
+            self.statusBar().showMessage(f"preview {PROVISIONAL}", 4000)
 
     def _overlays(self) -> None:
         p, v = self.project, self.viewer

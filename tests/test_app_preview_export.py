@@ -2,8 +2,9 @@
 
 The preview worker's computer (``app.workers.engine.PreviewComputer``) and the export's
 per-frame renderer (``tssw.pipeline.FrameRenderer`` on the sequence the export writes) get
-the same landmarks with a hand correction; for the default method their frames must be
-identical bit for bit, at any frame and in any order.
+the same landmarks with a hand correction, the same confidences (a covered mouth) and shot
+cut; for the default method their frames, and the render cache's, must be identical bit
+for bit, at any frame and in any order.
 """
 
 from __future__ import annotations
@@ -12,6 +13,21 @@ import numpy as np
 import pytest
 
 from tests._render_data import SAMPLE
+
+
+def _track(points):
+    """A track as the tracker reports one: a covered mouth (low per-point confidence) on
+    frames 20-26, a frame of weak fit and a shot cut at frame 60."""
+    from app.workers.track import TrackInfo
+
+    n = len(points)
+    conf = np.full(n, 0.9)
+    conf[40] = 0.35
+    pc = np.repeat(conf[:, None], 68, 1)
+    pc[20:27, 48:68] = 0.05
+    corrected = np.zeros(n, bool)
+    corrected[30] = True
+    return TrackInfo.frozen(conf, pc, corrected, cuts=(60,))
 
 
 @pytest.mark.parametrize("mode, params", [("expression", {"c": 1.4}),
@@ -25,30 +41,42 @@ def test_preview_equals_export_frame(mode, params):
         open_clip,
         spec_sequence,
     )
+    from app.workers.render import ExportRenderer
     from tssw.pipeline import DEFAULT_METHOD, FrameRenderer, clip_landmarks, prepare_clip
 
     seq = clip_landmarks(SAMPLE)
     points = seq.points.copy()
     points[30, 48:60] += 1.5  # a hand correction of the lips at frame 30
     points.setflags(write=False)
+    track = _track(points)
     spec = PreviewSpec(mode, tuple(sorted(params.items())), 0.8, 5.0, DEFAULT_METHOD,
-                       points, {}, version=1, corrected=(30,))  # fmt: skip
+                       points, {}, version=1, corrected=(30,), track=track)  # fmt: skip
+    plain = PreviewSpec(mode, tuple(sorted(params.items())), 0.8, 5.0, DEFAULT_METHOD,
+                        points, {}, version=2, corrected=(30,))  # fmt: skip
     reader, info = open_clip(str(SAMPLE))
     computer = PreviewComputer(reader, info)
+    cache = ExportRenderer(spec, info)
     try:
-        corrected = np.zeros(len(points), bool)
-        corrected[30] = True
-        exported = spec_sequence(info, spec, np.ones(len(points)), corrected)
+        # What the export's child hands `tssw.pipeline.render`: the sequence with the
+        # confidences, corrections and cut the tracker gave.
+        exported = spec_sequence(info, spec, identify=False)
+        assert exported.cuts == [60] and exported.corrected[30]
+        assert np.array_equal(exported.point_confidence, track.point_confidence)
         clip, _ = prepare_clip(exported, (info.height, info.width), float(info.fps),
                                DEFAULT_METHOD)  # fmt: skip
         engine_mode = make_mode(mode, params)
         engine_mode.prepare(clip)
         renderer = FrameRenderer(clip, engine_mode, DEFAULT_METHOD, 0.8, 5.0)
-        for t in (31, 12, 30, 55):
+        for t in (31, 12, 23, 30, 59, 61, 55):
             preview = computer.preview(FrameRequest(t, spec))
             want, edited = renderer.render(t, reader.frame(t))
             assert edited
             assert np.array_equal(preview.edited, want), f"frame {t}"
+            assert np.array_equal(cache.render(t), want), f"render cache, frame {t}"
             assert not np.array_equal(want, reader.frame(t))  # the edit is visible
+        # The track information matters: without it the covered mouth is followed.
+        assert not np.array_equal(computer.preview(FrameRequest(23, plain)).edited,
+                                  computer.preview(FrameRequest(23, spec)).edited)  # fmt: skip
     finally:
         computer.close()
+        cache.close()

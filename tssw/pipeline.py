@@ -83,6 +83,12 @@ def prepare_clip(seq, info_or_size, fps: float, method: str = DEFAULT_METHOD) ->
                 weight=track.weight), track.report  # fmt: skip
 
 
+def track_line(report: dict) -> str:
+    """One line of a track report (:func:`prepare_clip`), as ``tssw render`` prints it."""
+    return (f"face track: {report['detected']} frames detected, {report['bridged']} bridged, "
+            f"{report['faded']} faded, {report['lost']} without a face")  # fmt: skip
+
+
 def weighted_clip(clip: Clip, edit_weight: np.ndarray | None) -> Clip:
     """``clip`` with its per-frame weight multiplied by ``edit_weight`` ((T,) or None)."""
     if edit_weight is None:
@@ -202,7 +208,8 @@ def cache_dir() -> Path:
 
 
 def clip_landmarks(path, *, landmarks=None, progress=None, cancel=None, use_cache=True):
-    """Landmarks of a whole video, from ``landmarks`` (a JSON file), the cache, or tracking.
+    """Landmarks of a whole video, from ``landmarks`` (a JSON file or a LandmarkSequence
+    in memory), the cache, or tracking.
 
     Returns
     -------
@@ -220,6 +227,11 @@ def clip_landmarks(path, *, landmarks=None, progress=None, cancel=None, use_cach
     with open_video(path) as reader:
         info = reader.info
     if landmarks is not None:
+        from tssw.landmarks.sequence import LandmarkSequence
+
+        if isinstance(landmarks, LandmarkSequence):  # e.g. the editor's, with hand edits
+            landmarks.validate_for(info, path)
+            return landmarks
         return io.load_json(str(landmarks), info, path)
     key = cache.source_key(path) if use_cache else None
     seq = cache.load(path, info, key) if use_cache else None
@@ -280,7 +292,8 @@ def render(
     output_path : str or Path: an .mp4/.m4v/.mov; its folder is created.
     mode : a mode name (see :data:`tssw.modes.MODE_NAMES`) or a built mode object.
     params : keyword parameters of the mode when ``mode`` is a name.
-    landmarks : a landmarks JSON file for the input, or None to track (cached).
+    landmarks : a landmarks JSON file for the input, a LandmarkSequence of it, or None to
+        track (cached).
     method : a key of :data:`METHODS` (default ``smooth``).
     alpha, beta : the TSSW weights (see :class:`tssw.Warper`).
     frame_range : "A:B" or (a, b), frames ``a <= t < b``; None for all.

@@ -115,6 +115,10 @@ class Project(QObject):
         # Detected landmarks (T, 68, 2), NaN where not analysed yet or no face.
         self.detected = np.full((n, N_POINTS, 2), np.nan)
         self.confidence = np.full(n, np.nan)
+        # Per-point fit confidence (T, 68), low on a covered part (NaN: the frame's own), and
+        # the frames where the tracker saw a shot cut: what the track smoother needs.
+        self.point_confidence = np.full((n, N_POINTS), np.nan)
+        self.cuts: set[int] = set()
         self.analysed = np.zeros(n, bool)
         # Hand edits: frame -> (68, 2) corrected landmarks / (7, 2) forehead points.
         self.landmark_edits: dict[int, np.ndarray] = {}
@@ -141,8 +145,9 @@ class Project(QObject):
         return 0 if self.info is None else self.info.frame_count
 
     def set_detected(
-        self, start: int, points: np.ndarray, confidence: np.ndarray, edited: bool = False
-    ) -> None:
+        self, start: int, points: np.ndarray, confidence: np.ndarray, edited: bool = False,
+        point_confidence: np.ndarray | None = None,
+    ) -> None:  # fmt: skip
         """Store analysis results for frames ``start .. start+len(points)``.
 
         Parameters
@@ -150,10 +155,15 @@ class Project(QObject):
         points : (k, 68, 2) float, NaN rows where no face was found.
         confidence : (k,) float in [0, 1].
         edited : the user caused them (a re-track after a drag, its undo): unsaved work.
+        point_confidence : (k, 68) float in [0, 1] or None (then each frame's confidence).
         """
         stop = start + len(points)
         self.detected[start:stop] = points
         self.confidence[start:stop] = confidence
+        self.point_confidence[start:stop] = (
+            np.asarray(confidence, float)[:, None] if point_confidence is None
+            else point_confidence
+        )  # fmt: skip
         self.analysed[start:stop] = True
         self.version += 1
         if edited:

@@ -96,9 +96,11 @@ def landmark_analysis(path: str, thumb_every: int | None = None, track: int | No
     Yields
     ------
     ("thumb", t, (h, w, 3) uint8 BGR) : a thumbnail every ``thumb_every`` frames.
-    ("points", start, (k, 68, 2) float, (k,) float, faces) : landmarks and confidences of
-        the followed face (``track``: a track id; None: the tracker's choice), and ``faces``,
-        a list of k dicts {track id: (68, 2) points} of every face in those frames.
+    ("points", start, (k, 68, 2) float, (k,) float, faces, (k, 68) float, cuts) :
+        landmarks and confidences of the followed face (``track``: a track id; None: the
+        tracker's choice), ``faces``, a list of k dicts {track id: (68, 2) points} of every
+        face in those frames, the per-point confidences (low on a covered part) and the
+        frames among them that start a new shot (a list).
     ("progress", done, total)
     """
     import cv2
@@ -122,7 +124,12 @@ def landmark_analysis(path: str, thumb_every: int | None = None, track: int | No
                 )
             yield frame
 
-    pts, conf, faces, start = [], [], [], 0
+    pts, conf, faces, pconf, cuts, start = [], [], [], [], [], 0
+
+    def chunk():
+        return ("points", start, np.array(pts), np.array(conf), faces,
+                np.array(pconf).reshape(-1, 68), cuts)  # fmt: skip
+
     try:
         for res in tracker.track(frames(), total=n):
             while thumbs:
@@ -131,12 +138,17 @@ def landmark_analysis(path: str, thumb_every: int | None = None, track: int | No
             pts.append(res.points)
             conf.append(res.confidence)
             faces.append({int(k): np.asarray(v, float) for k, v in res.faces.items()})
+            # as LandmarkSequence.from_results: the frame's confidence where none per point
+            pc = res.point_confidence
+            pconf.append(np.full(68, res.confidence) if pc is None else np.asarray(pc, float))
+            if res.cut and res.index > 0:
+                cuts.append(int(res.index))
             if len(pts) == CHUNK or res.index == n - 1:
-                yield ("points", start, np.array(pts), np.array(conf), faces)
+                yield chunk()
                 yield ("progress", res.index + 1, n)
-                start, pts, conf, faces = res.index + 1, [], [], []
+                start, pts, conf, faces, pconf, cuts = res.index + 1, [], [], [], [], []
         if pts:
-            yield ("points", start, np.array(pts), np.array(conf), faces)
+            yield chunk()
     finally:
         reader.close()
 

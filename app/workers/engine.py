@@ -130,9 +130,16 @@ class PreviewSpec:
     keyframes: tuple = ()
     # Frames whose landmarks the user corrected (the track smoother weighs them more).
     corrected: tuple = field(default=(), compare=False, repr=False)
+    # Confidences and shot cuts (``app.workers.track.TrackInfo``; None: full confidence
+    # where a face is), shared by every request of the same ``version``.
+    track: object = field(default=None, compare=False, repr=False)
+    # Analysis still running: the preview smooths the first ``analysed`` frames causally
+    # (``app.workers.provisional``) instead of the export's zero-lag smoothing.
+    provisional: bool = False
+    analysed: int = field(default=-1, compare=False)
 
     def mode_key(self) -> tuple:
-        return (self.mode, self.mode_params, self.version, self.keyframes)
+        return (self.mode, self.mode_params, self.version, self.keyframes, self.provisional)
 
     def edit_weight(self, n: int) -> np.ndarray | None:
         """(n,) per-frame edit weight of the keyframes (None when nothing is keyed)."""
@@ -194,6 +201,8 @@ class PreviewResult:
     compute_ms: float
     reused_state: bool = False
     per_frame: bool = False  # a per-frame method (the default): no warm-up exists
+    provisional: bool = False  # causal track of a clip still being analysed
+    frame: np.ndarray | None = None  # the frame it edited (shown beside it when playing)
 
 
 class PreviewComputer:
@@ -220,6 +229,7 @@ class PreviewComputer:
         self._clip: Clip | None = None
         self._track_key = None
         self._track = None
+        self._causal = None  # CausalTrack while the clip is being analysed
         # Measured costs (ms) of one warm-up step and of the final step, for plan().
         self._step_ms = np.nan
         self._final_ms = np.nan
@@ -254,10 +264,22 @@ class PreviewComputer:
         return self._mode, self._clip
 
     def _track_clip(self, spec: PreviewSpec) -> Clip:
-        """:func:`method_clip`, the smoothed track cached per landmark version and method."""
-        key = (spec.version, spec.method, spec.mode_key()[3])
+        """:func:`method_clip`, the smoothed track cached per landmark version and method;
+        while the clip is being analysed, the causal track of the frames analysed so far
+        (for the smoothing methods; the others use the raw track anyway)."""
+        from tssw.pipeline import method_spec
+
+        key = (spec.version, spec.method, spec.mode_key()[3], spec.provisional)
         if self._track_key != key:
-            self._track = method_clip(spec, (self.info.height, self.info.width), self.info.fps)
+            size = (self.info.height, self.info.width)
+            if spec.provisional and method_spec(spec.method)[0]:
+                if self._causal is None:
+                    from app.workers.provisional import CausalTrack
+
+                    self._causal = CausalTrack(float(self.info.fps))
+                self._track = self._causal.clip(spec, size)
+            else:
+                self._track = method_clip(spec, size, self.info.fps)
             self._track_key = key
         return self._track
 
@@ -340,7 +362,8 @@ class PreviewComputer:
         has_face = clip.has_face()
         if not has_face[t]:
             self._warp_key = None
-            return PreviewResult(t, frame, None, None, None, None, {}, 0, _ms(t0))
+            return PreviewResult(t, frame, None, None, None, None, {}, 0, _ms(t0),
+                                 provisional=spec.provisional, frame=frame)  # fmt: skip
         # The warm-up window stops at the last face-less frame: the pipeline restarts
         # from MBA when a face returns, so the preview must too.
         start = t
@@ -372,8 +395,10 @@ class PreviewComputer:
             mba_img = self._step(mode, clip, mba_warper, t, frame, final=True)[0]
         if per_frame:  # nothing is missing: report the full warm-up as done
             return PreviewResult(t, edited, mba_img, Q, P, fld, stats, spec.warmup, _ms(t0),
-                                 False, per_frame=True)  # fmt: skip
-        return PreviewResult(t, edited, mba_img, Q, P, fld, stats, warmup, _ms(t0), reused)
+                                 False, per_frame=True, provisional=spec.provisional,
+                                 frame=frame)  # fmt: skip
+        return PreviewResult(t, edited, mba_img, Q, P, fld, stats, warmup, _ms(t0), reused,
+                             provisional=spec.provisional, frame=frame)  # fmt: skip
 
 
 def warmup_source_points(mode, Q: np.ndarray, t: int) -> np.ndarray | None:
@@ -398,38 +423,18 @@ def _ms(t0: float) -> float:
     return 1e3 * (time.perf_counter() - t0)
 
 
-def spec_clip(spec: PreviewSpec, size: tuple[int, int], fps) -> Clip:
-    """The engine's Clip for a spec: landmarks with edits, forehead points propagated."""
-    return Clip(
-        points=spec.points,
-        forehead=clip_forehead(spec.points, spec.forehead_anchors),
-        size=size,
-        fps=float(fps),
-        weight=spec.edit_weight(len(spec.points)),
-    )
-
-
 def method_clip(spec: PreviewSpec, size: tuple[int, int], fps) -> Clip:
-    """The clip the mode sees under the spec's method: for the smoothing methods (the
-    default) the track smoothed exactly as the export's (``tssw.pipeline.prepare_clip``),
-    the raw landmarks otherwise."""
-    from tssw.pipeline import method_spec
-
-    base = spec_clip(spec, size, fps)
-    if not method_spec(spec.method)[0]:
-        return base
+    """The clip the mode sees under the spec's method, exactly as the export's
+    (``tssw.pipeline.prepare_clip`` on the same sequence: confidences, cuts, corrections,
+    fades; :func:`app.workers.track.track_clip`), keyframe weights multiplied in."""
     from types import SimpleNamespace
 
-    from tssw.temporal import prepare_track
+    from app.workers.track import track_clip
 
     n = len(spec.points)
-    corrected = np.zeros(n, bool)
-    corrected[list(spec.corrected)] = True
-    seq = SimpleNamespace(points=spec.points, forehead=base.forehead, confidence=np.ones(n),
-                          corrected=corrected, cuts=[])  # fmt: skip
-    tr = prepare_track(seq, float(fps))
-    weight = tr.weight if base.weight is None else tr.weight * base.weight
-    return Clip(tr.points, tr.forehead, base.size, base.fps, weight=weight)
+    info = SimpleNamespace(path="", width=int(size[1]), height=int(size[0]), frame_count=n,
+                           fps=fps)  # fmt: skip
+    return track_clip(spec, info)[0]
 
 
 def new_warper(spec: PreviewSpec, size: tuple[int, int], level: int = 6, method=None):
@@ -442,22 +447,13 @@ def new_warper(spec: PreviewSpec, size: tuple[int, int], level: int = 6, method=
                   motion_compensation=motion)  # fmt: skip
 
 
-def spec_sequence(info: ClipInfo, spec: PreviewSpec, confidence: np.ndarray,
-                  corrected: np.ndarray):  # fmt: skip
-    """A ``tssw.landmarks.sequence.LandmarkSequence`` of the spec's landmarks (with edits,
-    forehead points propagated): what the export writes for ``tssw.pipeline.render``.
-    ``confidence`` (T,) per-frame fit confidence (NaN: none), ``corrected`` (T,) bool."""
-    from tssw.landmarks.sequence import LandmarkSequence, VideoIdentity
+def spec_sequence(info: ClipInfo, spec: PreviewSpec, identify: bool = True):
+    """The ``tssw.landmarks.sequence.LandmarkSequence`` of the spec (landmarks with edits,
+    forehead points propagated, confidences, cuts): what ``tssw render`` would read.
+    ``identify`` hashes the clip into its identity (for a landmarks file)."""
+    from app.workers.track import track_sequence
 
-    return LandmarkSequence(
-        video=VideoIdentity.from_info(info, info.path),
-        points=np.array(spec.points),
-        confidence=np.nan_to_num(np.asarray(confidence, float), nan=0.0),
-        forehead=clip_forehead(spec.points, spec.forehead_anchors),
-        corrected=np.asarray(corrected, bool),
-        meta={"tool": "tssw-studio"},
-        forehead_anchors=sorted(int(t) for t in spec.forehead_anchors),
-    )
+    return track_sequence(info, spec, identify=identify)
 
 
 def snapshot_points(project) -> tuple[np.ndarray, dict]:

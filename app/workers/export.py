@@ -24,18 +24,17 @@ from tssw.errors import Cancelled, TsswError
 
 
 def landmark_sequence(project, spec):
-    """The project's landmarks as a ``tssw.landmarks.sequence.LandmarkSequence``."""
-    corrected = np.zeros(project.frame_count, bool)
-    corrected[project.corrected_frames()] = True
-    return spec_sequence(project.info, spec, project.confidence, corrected)
+    """The project's landmarks as a ``tssw.landmarks.sequence.LandmarkSequence`` (with the
+    confidences and cuts the spec carries, and the clip's hash, for a landmarks file)."""
+    return spec_sequence(project.info, spec)
 
 
-def _render(info, out, spec, track, frame_range, emitter, cancel, crf, output_size):
+def _render(info, out, spec, frame_range, emitter, cancel, crf, output_size):
     """Worker body: the render runs in a child process (see ``export_process``)."""
     from app.workers.export_process import run_export
 
-    job = {"info": info, "spec": spec, "track": track, "out": out,
-           "frame_range": frame_range, "crf": crf, "output_size": output_size}  # fmt: skip
+    job = {"info": info, "spec": spec, "out": out, "frame_range": frame_range, "crf": crf,
+           "output_size": output_size}  # fmt: skip
     return run_export(job, emitter.report, cancel)
 
 
@@ -62,12 +61,11 @@ class Export(QObject):
         self.result: dict | None = None
         self.ended = False  # finished was emitted
         self._last_report = 0.0
-        corrected = np.zeros(p.frame_count, bool)
-        corrected[p.corrected_frames()] = True
-        track = (np.array(p.confidence), corrected)
+        # The spec carries the track (confidences, cuts, corrections): the export renders
+        # what the preview and the render cache show, as `tssw render` would.
         # errors reach the user through _failed (a cancel included), not re-raised in Qt
         worker = thread_worker(_render, start_thread=False, ignore_errors=True)(
-            p.info, out, spec, track, frame_range, self, self.cancel, int(crf), output_size
+            p.info, out, spec, frame_range, self, self.cancel, int(crf), output_size
         )
         worker.returned.connect(self._done)
         worker.errored.connect(self._failed)
@@ -88,9 +86,15 @@ class Export(QObject):
         return (time.perf_counter() - self.started) / done * (total - done)
 
     def _done(self, stats: dict) -> None:
+        from tssw.pipeline import track_line
+
         self.result = stats
-        self.finished.emit(True, f"{stats['frames']} frames written to {self.out} "
-                                 f"({stats['fps']:.1f} fps)")  # fmt: skip
+        text = f"{stats['frames']} frames written to {self.out} ({stats['fps']:.1f} fps)"
+        if stats.get("track"):  # as `tssw render` reports it
+            text += f"\n{track_line(stats['track'])}"
+        for note in stats.get("warnings") or ():
+            text += f"\nwarning: {note}"
+        self.finished.emit(True, text)
 
     def _failed(self, exc: Exception) -> None:
         if isinstance(exc, Cancelled):
@@ -189,7 +193,7 @@ def start_export(window, out: str, frame_range: tuple[int, int], crf: int = 18,
 
 def export_finished(window, out: str, text: str) -> None:
     """Say the export is done, with a button that opens the folder holding the file."""
-    window.statusBar().showMessage(text, 10000)
+    window.statusBar().showMessage(text.replace("\n", "; "), 10000)
     if window.quiet:
         window.messages.append(("Export finished", text))
         return

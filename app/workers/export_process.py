@@ -14,14 +14,13 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import queue
-import tempfile
 import time
 
 from tssw.errors import Cancelled, TsswError
 
 
 def _child(job: dict, messages, cancel) -> None:
-    """The child's body: landmarks to a temporary JSON file, then ``render`` with them."""
+    """The child's body: ``render`` with the editor's landmark sequence and settings."""
     # Well below the editor: its 3 busy threads (and x264's) would otherwise take turns
     # with the GUI thread on the cores; the render-ahead thread sits at the same level.
     try:
@@ -29,7 +28,6 @@ def _child(job: dict, messages, cancel) -> None:
     except (AttributeError, OSError):
         pass
     from app.workers.engine import mode_kwargs, spec_sequence
-    from tssw.landmarks import io
     from tssw.pipeline import render
 
     last = [0.0]
@@ -41,13 +39,13 @@ def _child(job: dict, messages, cancel) -> None:
             messages.put(("progress", done, total))
 
     spec, info = job["spec"], job["info"]
-    fd, tmp = tempfile.mkstemp(suffix=".json", prefix="tssw-studio-landmarks-")
-    os.close(fd)
     try:
-        io.save_json(spec_sequence(info, spec, *job["track"]), tmp)
+        # The sequence itself, not a JSON file of it (rounded to 1/1000 px): the frames
+        # written are the preview's and the render cache's, bit for bit.
+        seq = spec_sequence(info, spec, identify=False)
         stats = render(
             info.path, job["out"], spec.mode, mode_kwargs(spec.mode, dict(spec.mode_params)),
-            landmarks=tmp, method=spec.method, alpha=spec.alpha, beta=spec.beta,
+            landmarks=seq, method=spec.method, alpha=spec.alpha, beta=spec.beta,
             frame_range=job["frame_range"], progress=progress, cancel=cancel,
             crf=job["crf"], output_size=job["output_size"],
             overwrite=True,  # the editor asked before replacing
@@ -60,12 +58,10 @@ def _child(job: dict, messages, cancel) -> None:
         messages.put(("error", str(exc)))
     except Exception as exc:  # an unexpected failure still reaches the user as one line
         messages.put(("error", f"{type(exc).__name__}: {exc}"))
-    finally:
-        os.unlink(tmp)
 
 
 def run_export(job: dict, progress, cancel) -> dict:
-    """Render ``job`` (``info``, ``spec``, ``track``, ``out``, ``frame_range``, ``crf``,
+    """Render ``job`` (``info``, ``spec``, ``out``, ``frame_range``, ``crf``,
     ``output_size``) in a child process; ``progress(done, total)`` is called on this
     thread; when ``cancel`` (an Event) is set the child stops and Cancelled is raised."""
     ctx = mp.get_context("spawn")  # no fork of a Qt process

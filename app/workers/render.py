@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from PySide6.QtCore import QObject, Signal
 
-from app.workers.engine import PreviewSpec, make_mode, open_clip, spec_sequence
+from app.workers.engine import PreviewSpec, make_mode, open_clip
 from tssw.render_cache import MiB, RenderAhead, RenderCache, fingerprint
 
 MEMORY_BYTES = 768 * MiB  # ~280 frames of 720p
@@ -28,9 +28,13 @@ def spec_fingerprint(spec: PreviewSpec) -> str:
 
     # alpha and beta only where the method's warper uses them (see PreviewSpec.output_key)
     solver = (spec.alpha, spec.beta) if method_spec(spec.method)[1] != "mba" else ()
+    from app.workers.track import spec_track
+
+    tr = spec_track(spec)  # confidences and cuts change the smoothed track
     return fingerprint(
         spec.mode, spec.mode_params, solver, spec.method, spec.points,
-        spec.forehead_anchors, spec.keyframes,
+        spec.forehead_anchors, spec.keyframes, tr.confidence, tr.point_confidence,
+        tr.corrected, tr.cuts,
     )  # fmt: skip
 
 
@@ -45,14 +49,12 @@ class ExportRenderer:
     continue it, as the export does.
     """
 
-    def __init__(self, spec: PreviewSpec, info, confidence: np.ndarray,
-                 corrected: np.ndarray) -> None:  # fmt: skip
-        from tssw.pipeline import FrameRenderer, prepare_clip, weighted_clip
+    def __init__(self, spec: PreviewSpec, info) -> None:
+        from app.workers.track import track_clip
+        from tssw.pipeline import FrameRenderer
 
-        seq = spec_sequence(info, spec, confidence, corrected)
         self.mode = make_mode(spec.mode, dict(spec.mode_params))
-        clip, _ = prepare_clip(seq, (info.height, info.width), float(info.fps), spec.method)
-        clip = weighted_clip(clip, spec.edit_weight(info.frame_count))  # keyframes
+        clip, _ = track_clip(spec, info)  # the export's clip, keyframes included
         self.mode.prepare(clip)
         self.renderer = FrameRenderer(clip, self.mode, spec.method, spec.alpha, spec.beta)
         self.reader, _ = open_clip(info.path)
@@ -114,17 +116,13 @@ class RenderService(QObject):
         self.cache.invalidate(keep=fp)
         return True
 
-    def start(self, spec: PreviewSpec, info, confidence: np.ndarray, corrected: np.ndarray,
-              a: int, b: int, playhead: int) -> None:  # fmt: skip
+    def start(self, spec: PreviewSpec, info, a: int, b: int, playhead: int) -> None:
         """Render frames ``a <= t < b`` for ``spec`` from ``playhead`` on, looping; at most
-        what the cache holds, so the frames about to be shown are never evicted.
-        ``confidence`` and ``corrected`` are (T,) snapshots of the project's."""
+        what the cache holds, so the frames about to be shown are never evicted."""
         self.retarget(spec)
         limit = max(1, int(0.9 * self.cache.capacity(info.width * info.height * 3)))
-        confidence, corrected = np.array(confidence), np.array(corrected)
         self.ahead.move(playhead)
-        self.ahead.set_job(self.fp, lambda: ExportRenderer(spec, info, confidence, corrected),
-                           a, b, True, limit)  # fmt: skip
+        self.ahead.set_job(self.fp, lambda: ExportRenderer(spec, info), a, b, True, limit)
 
     def stop_rendering(self) -> None:
         self.ahead.clear()

@@ -20,11 +20,19 @@ from app.workers.engine import FrameRequest, PreviewSpec, mode_kwargs, snapshot_
 from app.workers.render import RenderService
 from app.workers.retrack import Retracker
 from app.workers.threads import PreviewService, start_generator, wait_for
+from app.workers.track import TrackInfo
 
 #: Playhead moves closer together than this are a scrub: previews wait until it rests.
 SCRUB_GAP_S = 0.25
 #: After a request the curves' analysis waits this long for the user to stop.
 INTERACTIVE_S = 0.5
+
+
+def _settings(spec) -> tuple:
+    """What a preview shows besides the landmarks (a provisional one stays valid when only
+    more landmarks arrived)."""
+    return (spec.mode, spec.mode_params, spec.alpha, spec.beta, spec.method, spec.keyframes,
+            spec.compare_mba, spec.provisional)  # fmt: skip
 
 
 class Session(QObject):
@@ -79,6 +87,7 @@ class Session(QObject):
         self.render = RenderService(self)
         self.render.failed.connect(lambda text: self.status.emit(f"render cache: {text}"))
         self.playing = False  # set by the window's playback: cached frames skip previews
+        self._played_t = -1  # the last frame shown while playing
         self.exporting = False  # rendering ahead waits while an export runs
         self._warp_resume = False  # the curves' run was stopped by an export
         self._render_timer = QTimer(self, singleShot=True, interval=400)
@@ -236,6 +245,7 @@ class Session(QObject):
             old.finished.disconnect()
             old.quit()
             wait_for(old)
+        self.project.cuts.clear()  # found again by this run
         self.analysis_worker = start_generator(
             analysis.landmark_analysis,
             info.path,
@@ -249,9 +259,10 @@ class Session(QObject):
     def _on_analysis(self, item) -> None:
         kind = item[0]
         if kind == "points":
-            _, start, pts, conf, faces = item
+            _, start, pts, conf, faces, point_conf, cuts = item
             self.project.faces[start : start + len(faces)] = faces
-            self.project.set_detected(start, pts, conf)
+            self.project.cuts.update(cuts)
+            self.project.set_detected(start, pts, conf, point_confidence=point_conf)
         elif kind == "thumb":
             self.thumbnail = item[1:]
             self.thumbnail_ready.emit(*item[1:])
@@ -330,6 +341,7 @@ class Session(QObject):
 
     def set_playing(self, on: bool) -> None:
         self.playing = bool(on)
+        self._played_t = -1
         if on:
             self._render_timer.stop()
             self.start_render()
@@ -347,10 +359,7 @@ class Session(QObject):
         if self.missing_input():
             self.render.retarget(spec)  # nothing to render until the input is given
             return
-        corrected = np.zeros(p.frame_count, bool)
-        corrected[p.corrected_frames()] = True
-        self.render.start(spec, p.info, p.confidence, corrected, p.in_point, p.out_point + 1,
-                          p.current_frame)  # fmt: skip
+        self.render.start(spec, p.info, p.in_point, p.out_point + 1, p.current_frame)
 
     # ---- warp analysis (per-frame curves) ------------------------------------------------
     def _abandon_warp(self) -> None:
@@ -419,15 +428,20 @@ class Session(QObject):
                 values[param] = keyed_mode_value(mode, param, keys)
                 keyframes.append((param, keys))
         params, keyframes = tuple(sorted(values.items())), tuple(keyframes)
+        # While the analysis runs the preview is provisional (causal smoothing of the
+        # frames analysed so far, which lead the clip: the analysis streams in order).
+        provisional = self.analysis_worker is not None
+        analysed = int(np.argmin(p.analysed)) if provisional and not p.analysed.all() else -1
         key = (p.version, (p.mode, params, p.alpha, p.beta, p.method, self.warmup,
-                           self.compare_mba, keyframes))  # fmt: skip
+                           self.compare_mba, keyframes, provisional, analysed))  # fmt: skip
         if self._spec_cache is not None and self._spec_cache[:2] == key:
             return self._spec_cache[2]
         points, forehead = snapshot_points(p)
         spec = PreviewSpec(
             p.mode, params, p.alpha, p.beta, p.method, points, forehead, p.version,
             self.warmup, self.compare_mba, keyframes,
-            tuple(int(t) for t in p.corrected_frames()),
+            tuple(int(t) for t in p.corrected_frames()), TrackInfo.of_project(p),
+            provisional, analysed,
         )  # fmt: skip
         self._spec_cache = (*key, spec)
         return spec
@@ -533,10 +547,21 @@ class Session(QObject):
         self.original, self.original_t = frame, request.t
         keep = self.result is not None and self.result.t == request.t
         edited = self.result.edited if keep else self.render.frame(request.t)
+        spec = request.preview
+        if edited is None and self.playing and spec is not None and spec.provisional:
+            # Playing while the clip is analysed (nothing is rendered ahead yet): this
+            # frame is shown with its preview, edited, when that arrives (_on_preview).
+            return
+        self._played_t = request.t
         self.frame_shown.emit(request.t, frame, edited)
 
     def _on_preview(self, request: FrameRequest, result) -> None:
-        if request.t != self.project.current_frame or self._missing:
+        if self._missing:
+            return
+        if self.playing and result.provisional:
+            self._play_provisional(request, result)
+            return
+        if request.t != self.project.current_frame:
             return
         current = self.spec()
         if current is not None and request.preview is not None and request.preview != current:
@@ -549,3 +574,25 @@ class Session(QObject):
             self.last_latency_ms["preview_full"] = latency
         self.result, self._result_spec = result, request.preview
         self.preview_shown.emit(request, result)
+
+    def _play_provisional(self, request: FrameRequest, result) -> None:
+        """Playing while the clip is analysed: nothing is rendered ahead yet, so frames are
+        shown with their (causal, provisional) previews as these arrive, edited, even a
+        frame or two behind the playhead; fewer frames a second, none unedited. A causal
+        preview of frame t only depends on frames <= t, so one made before the latest
+        chunk of landmarks arrived is still right."""
+        current, spec = self.spec(), request.preview
+        if current is None or spec is None or _settings(spec) != _settings(current):
+            return  # the user changed a parameter: a newer request is on its way
+        if request.t <= self._played_t or request.t > self.project.current_frame:
+            return  # never backwards
+        self._played_t = request.t
+        self.result, self._result_spec = result, spec
+        if request is not self._last_answered:
+            self._last_answered = request
+            self.last_latency_ms["preview"] = 1e3 * (time.perf_counter() - request.issued)
+        edited = result.edited if result.P is not None else None
+        original = result.frame if result.frame is not None else result.edited
+        self.frame_shown.emit(result.t, original, edited)
+        if request.t == self.project.current_frame:
+            self.preview_shown.emit(request, result)

@@ -69,10 +69,10 @@ def run(args) -> int:
         print(f"tssw render: warning: {text}", file=sys.stderr)
     print(f"wrote {args.output}: {stats['frames']} frames ({stats['faces']} with a face) "
           f"at {stats['fps']:.1f} fps")  # fmt: skip
-    tr = stats.get("track") or {}
-    if tr:
-        print(f"face track: {tr['detected']} frames detected, {tr['bridged']} bridged, "
-              f"{tr['faded']} faded, {tr['lost']} without a face")  # fmt: skip
+    if stats.get("track"):
+        from tssw.pipeline import track_line
+
+        print(track_line(stats["track"]))
     for note in stats.get("template_notes") or ():
         print(f"template: {note}")
     if stats.get("guard_note"):
