@@ -65,12 +65,16 @@ def test_preview_is_causal_and_provisional_until_the_analysis_ends(qtbot, window
     assert np.allclose(r.Q[:68], want, atol=1e-9)
     assert not np.array_equal(r.edited, s.original)  # edited, not the raw frame
 
-    # Playing while the analysis goes on shows edited frames (was 0%).
+    # Playing analysed frames while the analysis goes on shows them edited (was 0%): each
+    # with its provisional preview, as fast as those come.
+    qtbot.waitUntil(lambda: p.analysed[:100].all(), timeout=60_000)
+    p.set_frame(20)
     win.toggle_play()
-    qtbot.wait(1500)
+    qtbot.wait(2500)  # the playhead stays below frame 90
     edited, shown = win.playback.edited_fraction, win.playback.shown
     win.toggle_play()
-    assert shown >= 5 and edited >= 0.5, (shown, edited)
+    assert s.analysis_worker is not None, "the clip was analysed before the test could look"
+    assert shown >= 2 and edited == 1.0, (shown, edited)
 
     # Once analysed: the export's zero-lag track, no longer provisional.
     qtbot.waitUntil(lambda: s.analysis_worker is None, timeout=120_000)

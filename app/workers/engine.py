@@ -230,6 +230,7 @@ class PreviewComputer:
         self._track_key = None
         self._track = None
         self._causal = None  # CausalTrack while the clip is being analysed
+        self._prov = None  # (settings..., frames analysed) of the mode prepared provisionally
         # Measured costs (ms) of one warm-up step and of the final step, for plan().
         self._step_ms = np.nan
         self._final_ms = np.nan
@@ -247,11 +248,13 @@ class PreviewComputer:
         return self.reader.frame(t)
 
     # ---- preview -----------------------------------------------------------------------
-    def _prepare(self, spec: PreviewSpec):
+    def _prepare(self, spec: PreviewSpec, t: int = -1):
         from tssw.pipeline import method_spec
 
         # the mode is prepared on the clip it will edit: the smoothed or the raw track
         key = (spec.mode_key(), method_spec(spec.method)[0])
+        if self._mode_key != key and self._provisional_covers(spec, t):
+            return self._mode, self._clip
         if self._mode_key != key:
             if self._mode is not None and hasattr(self._mode, "close"):
                 self._mode.close()
@@ -260,8 +263,27 @@ class PreviewComputer:
             mode = make_mode(spec.mode, dict(spec.mode_params))
             mode.prepare(self._clip)
             self._mode, self._mode_key = mode, key
+            n = len(spec.points)
+            upto = (spec.analysed if spec.analysed >= 0 else n) if spec.provisional else 0
+            self._prov = (spec.mode, spec.mode_params, spec.keyframes, spec.method, upto)
             self._warp_key = None
         return self._mode, self._clip
+
+    def _provisional_covers(self, spec: PreviewSpec, t: int) -> bool:
+        """While the clip is analysed each chunk of landmarks makes a new spec; the mode
+        prepared on an earlier chunk's causal track still serves frame ``t`` when that
+        chunk reached a second past ``t`` (the fold guard looks that far around) and no
+        earlier landmark changed: a causal track's past does not change as frames arrive.
+        Keeping it keeps the mode's per-frame caches (the guard's scales) warm."""
+        prov = self._prov
+        if not spec.provisional or prov is None or self._mode is None or t < 0:
+            return False
+        *settings, upto = prov
+        if tuple(settings) != (spec.mode, spec.mode_params, spec.keyframes, spec.method):
+            return False
+        margin = max(1, int(round(float(self.info.fps))))
+        causal = self._causal
+        return t + margin < upto and causal is not None and causal.unchanged(spec.points, upto)
 
     def _track_clip(self, spec: PreviewSpec) -> Clip:
         """:func:`method_clip`, the smoothed track cached per landmark version and method;
@@ -358,7 +380,7 @@ class PreviewComputer:
         if per_frame:
             warmup = 0  # a per-frame warp: frame t alone is what the export renders
         frame = self.frame(t)
-        mode, clip = self._prepare(spec)
+        mode, clip = self._prepare(spec, t)
         has_face = clip.has_face()
         if not has_face[t]:
             self._warp_key = None

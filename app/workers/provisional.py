@@ -63,6 +63,12 @@ class CausalTrack:
         self._done = analysed
         return self._out.copy()
 
+    def unchanged(self, points: np.ndarray, upto: int) -> bool:
+        """True when frames ``< upto`` of ``points`` are those smoothed already."""
+        if self._points is None or upto > self._done or len(points) != len(self._points):
+            return False
+        return np.array_equal(self._points[:upto], points[:upto], equal_nan=True)
+
     def clip(self, spec, size: tuple[int, int]) -> Clip:
         """The provisional :class:`~tssw.modes.Clip` of ``spec`` (``spec.analysed`` frames
         analysed): causal points, forehead points placed on them, keyframe weights."""

@@ -394,13 +394,17 @@ class Session(QObject):
             float(info.fps),
             6,
             self._user_interacting,
-            on_yield=lambda item: item[0] == "warp" and self.warp_value.emit(item),
+            on_yield=self._on_warp_item,
             on_error=lambda exc: self.status.emit(f"warp analysis: {exc}"),
             on_done=self._warp_finished,
         )
 
     warp_started = Signal()
     warp_value = Signal(object)
+
+    def _on_warp_item(self, item) -> None:
+        if item[0] == "warp":  # not the "paused" beats
+            self.warp_value.emit(item)
 
     def _warp_finished(self) -> None:
         self.warp_worker = None
@@ -565,7 +569,10 @@ class Session(QObject):
             return
         current = self.spec()
         if current is not None and request.preview is not None and request.preview != current:
-            return  # stale parameters: a newer request is on its way
+            if not (result.provisional and current.provisional
+                    and _settings(request.preview) == _settings(current)):  # fmt: skip
+                return  # stale parameters: a newer request is on its way
+            # only more landmarks arrived: a causal frame does not depend on them
         latency = 1e3 * (time.perf_counter() - request.issued)
         if request is not self._last_answered:
             self._last_answered = request
