@@ -30,7 +30,10 @@ def _project(qapp_=None):
     p = Project()
     p.set_clip(ClipInfo("/videos/clip.mp4", 64, 48, Fraction(25), N))
     rng = np.random.default_rng(1)
-    p.set_detected(0, rng.uniform(0, 48, (N, 68, 2)), np.full(N, 0.9))
+    pc = np.full((N, 68), 0.9)
+    pc[8, 48:68] = 0.1  # a covered mouth: what the track smoother bridges
+    p.set_detected(0, rng.uniform(0, 48, (N, 68, 2)), np.full(N, 0.9), point_confidence=pc)
+    p.cuts.add(5)  # a new shot (the export and the render cache never smooth across it)
     p.detected[3] = np.nan  # a frame without a face
     p.set_landmark_edit(4, p.detected[4] + 1.5)
     fh = np.full((7, 2), np.nan)
@@ -72,6 +75,8 @@ def test_round_trip_restores_everything(qapp, tmp_path):
     assert (q.mode, q.mode_params["beauty"]["strength"]) == ("beauty", 0.25)
     assert (q.alpha, q.beta, q.method) == (1.5, 3.0, "mba")
     assert (q.in_point, q.out_point, q.current_frame) == (2, 9, 7)
+    np.testing.assert_allclose(q.point_confidence, p.point_confidence)
+    assert q.cuts == {5}
     assert not q.dirty
 
 
@@ -108,6 +113,9 @@ HOSTILE = {
     "fps zero": (("clip", "fps"), [0, 1]),
     "frame count huge": (("clip", "frame_count"), 10**30),
     "newer version": ("version", 7),
+    "cut past the clip": ("cuts", [N + 3]),
+    "cut at frame 0": ("cuts", [0]),
+    "short point confidence": (("landmarks", "2", "point_confidence"), [0.5] * 67),
 }
 
 

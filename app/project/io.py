@@ -67,9 +67,11 @@ def to_dict(project: Project, autosave: bool = False, folder: str | None = None)
                 "confidence": None
                 if not np.isfinite(project.confidence[t])
                 else float(project.confidence[t]),
+                **_point_confidence_json(project, t),
             }
             for t in t_done
         },
+        "cuts": sorted(int(k) for k in project.cuts),
         "landmark_edits": {str(t): _points_to_json(p) for t, p in project.landmark_edits.items()},
         "forehead_edits": {str(t): _points_to_json(p) for t, p in project.forehead_edits.items()},
         "keyframes": [
@@ -77,6 +79,15 @@ def to_dict(project: Project, autosave: bool = False, folder: str | None = None)
             for (m, k), keyed in project.keyframes.items()
         ],
     }
+
+
+def _point_confidence_json(project, t: int) -> dict:
+    """Frame ``t``'s per-point confidence where it differs from the frame's (a covered
+    part): most frames store none."""
+    pc, c = project.point_confidence[t], project.confidence[t]
+    if not np.isfinite(pc).all() or (np.isfinite(c) and np.all(np.abs(pc - c) < 5e-4)):
+        return {}
+    return {"point_confidence": [float(v) for v in np.clip(pc, 0.0, 1.0)]}
 
 
 def _umask() -> int:
@@ -170,11 +181,14 @@ def apply(project: Project, data: dict, modified: bool = False) -> None:
         )
     n = project.frame_count
     detected, confidence = project.detected.copy(), project.confidence.copy()
+    point_confidence = project.point_confidence.copy()
     analysed = project.analysed.copy()
     for key, entry in data["landmarks"].items():
         t = int(key)
         detected[t] = _points_from_json(entry["points"], 68)
         confidence[t] = np.nan if entry["confidence"] is None else entry["confidence"]
+        pc = entry.get("point_confidence")
+        point_confidence[t] = confidence[t] if pc is None else pc
         analysed[t] = True
     landmark_edits = {int(t): _points_from_json(p, 68) for t, p in data["landmark_edits"].items()}
     forehead_edits = {int(t): _points_from_json(p, 7) for t, p in data["forehead_edits"].items()}
@@ -183,6 +197,7 @@ def apply(project: Project, data: dict, modified: bool = False) -> None:
         params[mode].update(values)
     # Everything is built: apply it at once.
     project.detected, project.confidence, project.analysed = detected, confidence, analysed
+    project.point_confidence, project.cuts = point_confidence, set(data["cuts"])
     project.landmark_edits, project.forehead_edits = landmark_edits, forehead_edits
     project.mode_params = params
     project.keyframes = {  # validated by the schema (frames inside the clip, ramps known)

@@ -12,8 +12,8 @@ Layout (``version`` 1)::
     clip {path, width, height, fps [num, den], frame_count, relative_path},
     current_frame, in_point, out_point, mode, mode_params {mode: {name: value}},
     alpha, beta, method, face_track (int or null), project_path (autosaves only),
-    landmarks {"t": {points (68, 2), confidence}}, landmark_edits {"t": (68, 2)},
-    forehead_edits {"t": (7, 2)}
+    landmarks {"t": {points (68, 2), confidence, point_confidence (68,) or absent}},
+    landmark_edits {"t": (68, 2)}, forehead_edits {"t": (7, 2)}, cuts [frames]
 
 Points are ``[x, y]`` pixel pairs, ``null`` where missing.
 """
@@ -86,6 +86,8 @@ class Clip(_Strict):
 class Landmarks(_Strict):
     points: Points68
     confidence: Unit | None = None
+    # per point, only where a part was covered (else the frame's confidence)
+    point_confidence: Annotated[list[Unit], Field(min_length=68, max_length=68)] | None = None
 
 
 class Expression(_Strict):
@@ -165,6 +167,10 @@ class Document(_Strict):
     landmark_edits: dict[FrameKey, Points68] = {}
     forehead_edits: dict[FrameKey, Points7] = {}
     keyframes: Annotated[list[KeyframeTrack], Field(max_length=64)] = []
+    # frames where the analysis found a new shot
+    cuts: Annotated[
+        list[Annotated[int, Field(ge=1, le=MAX_FRAMES)]], Field(max_length=100_000)
+    ] = []
 
     @model_validator(mode="after")
     def _inside_the_clip(self) -> Document:
@@ -179,6 +185,8 @@ class Document(_Strict):
         out = n - 1 if self.out_point is None else self.out_point
         if not (self.in_point <= out < n):
             raise ValueError(f"in/out points {self.in_point}-{out} are outside 0-{n - 1}")
+        if any(k >= n for k in self.cuts):
+            raise ValueError(f"cuts have frame {max(self.cuts)} but the clip has {n} frames")
         if self.current_frame >= n:
             raise ValueError(f"current frame {self.current_frame} is past the clip's {n} frames")
         return self
