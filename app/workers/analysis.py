@@ -197,6 +197,9 @@ def warp_analysis(spec, size: tuple[int, int], fps: float, level: int = 6, pause
 
     from tssw.modes.base import GeometricMode
 
+    while pause is not None and pause():  # before the set-up (a pass over the clip)
+        time.sleep(0.05)
+        yield ("paused",)
     clip = method_clip(spec, size, fps)
     mode = make_mode(spec.mode, dict(spec.mode_params))
     if not isinstance(mode, GeometricMode):

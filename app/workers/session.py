@@ -353,6 +353,11 @@ class Session(QObject):
         spec = self.spec()
         if spec is None or p.info is None or self.analysis_worker is not None:
             return
+        if not self.playing and self._user_interacting():
+            # Still scrubbing or dragging: building the renderer and its first frame
+            # cannot be interrupted, so wait for the user to stop.
+            self._render_timer.start()
+            return
         if self.exporting:
             self.render.retarget(spec)
             return
@@ -382,6 +387,9 @@ class Session(QObject):
             return
         if self.exporting:
             self._warp_resume = True  # after the export
+            return
+        if self._user_interacting():
+            self._warp_timer.start()  # its set-up cannot pause: after the user stops
             return
         if self.missing_input():
             return  # the mode cannot edit anything yet: no curves to compute
