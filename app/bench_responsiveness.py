@@ -6,8 +6,9 @@ A 720p clip is made from the bundled sample (upscaled, written with the engine's
 writer), opened in the real window, analysed, then:
 
 - slider-to-preview latency: the expression's c is changed (from the slider's setValue), the
-  time until the first preview stage and the final one reach the GUI thread (the same at
-  the default per-frame method); then alpha, which only the TSSW methods use;
+  time until the first preview stage (at the default per-frame method: the fold guard of
+  the frame alone) and the exact one (the export's frame) reach the GUI thread; then alpha,
+  which only the TSSW methods use;
 - scrub latency: random frames are requested, the time until each is shown;
 - the longest GUI-thread stall, from a 5 ms QTimer watchdog running throughout;
 - window-size sweep: the window is resized in 25 px steps (widths 900-1900, heights
@@ -104,7 +105,8 @@ def _slider_moves(app, s, slider, values) -> tuple[list[float], list[float]]:
         wait(app, lambda spec=spec: s._last_answered is not None
              and s._last_answered.preview == spec, 10)  # fmt: skip
         first.append(1e3 * (time.perf_counter() - t0))
-        wait(app, lambda: s.result.warmup >= s.warmup or s.result.reused_state, 10)
+        wait(app, lambda: not s.result.fast_guard and (s.result.warmup >= s.warmup
+             or s.result.reused_state), 10)  # fmt: skip
         full.append(1e3 * (time.perf_counter() - t0))
         wait(app, lambda: False, 0.05)  # let the user "pause" between moves
     return first, full
@@ -319,11 +321,10 @@ def main(argv=None) -> int:
 
     per_frame = method_spec(method)[1] != "tssw"
     print(f"  slider -> first preview  {figures['slider_first_preview_ms_median']:7.1f} ms "
-          f"(target 50; expression c, method {method}"
-          f"{', per-frame: no warm-up' if per_frame else ', fast stage, shorter warm-up'})")  # fmt: skip
-    if not per_frame:
-        print(f"  slider -> full preview   {figures['slider_full_preview_ms_median']:7.1f} ms "
-              f"({s.warmup} warm-up frames)")  # fmt: skip
+          f"(target 50; expression c, method {method}, fast stage: "
+          f"{'fold guard of the frame alone' if per_frame else 'shorter warm-up'})")  # fmt: skip
+    print(f"  slider -> exact preview  {figures['slider_full_preview_ms_median']:7.1f} ms "
+          f"({'the export frame: fold guard coherent over +-0.25 s' if per_frame else f'{s.warmup} warm-up frames'})")  # fmt: skip
     print(f"  alpha slider -> preview  {figures['alpha_slider_first_preview_ms_median']:7.1f} ms "
           f"({'unused by the per-frame MBA: the frame on screen is the answer' if per_frame else 'TSSW'})")  # fmt: skip
     print(f"  scrub -> frame shown     {figures['scrub_frame_ms_median']:7.1f} ms "

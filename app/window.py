@@ -270,6 +270,8 @@ class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, QM
             warm = f"warm-up {result.warmup} frames (MBA at t-{result.warmup})"
             if getattr(result, "per_frame", False):
                 warm = "smoothed track, per-frame warp (the export's frame)"
+            if result.fast_guard:
+                warm = "fast stage (fold guard from this frame alone; the export's frame follows)"
             if result.provisional:
                 warm = PROVISIONAL
             elif result.reused_state:

@@ -110,6 +110,8 @@ def wait_preview(qtbot, win, t=None, timeout=20_000, full=True):
         want = win.project.current_frame if t is None else t
         if r is None or r.t != want or spec is None or not _fresh(win, spec):
             return False
+        if full and r.fast_guard:
+            return False  # the first stage of a new mode: the export's frame follows
         if not full or r.P is None or r.reused_state:
             return True
         return r.warmup >= min(win.session.warmup, want)

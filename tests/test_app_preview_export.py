@@ -80,3 +80,37 @@ def test_preview_equals_export_frame(mode, params):
     finally:
         computer.close()
         cache.close()
+
+
+def test_new_slider_value_previews_fast_then_exact():
+    """A new value of the edit (a slider move) prepares a new mode, whose fold guard has no
+    per-frame limits yet: a fast first stage limits the frame alone, then the exact stage
+    (the export's frame, coherent over the frames around). The fast stage leaves no trace in
+    the exact one."""
+    from app.workers.engine import FAST_GUARD, FrameRequest, PreviewComputer, PreviewSpec, open_clip
+    from tssw.pipeline import DEFAULT_METHOD, clip_landmarks
+
+    points = clip_landmarks(SAMPLE).points.copy()
+    points.setflags(write=False)
+
+    def spec(c):
+        return PreviewSpec("expression", (("c", c),), 0.8, 5.0, DEFAULT_METHOD, points, {},
+                           version=1)  # fmt: skip
+
+    reader, info = open_clip(str(SAMPLE))
+    computer, fresh = PreviewComputer(reader, info), PreviewComputer(*open_clip(str(SAMPLE)))
+    try:
+        request = FrameRequest(33, spec(2.2))
+        assert computer.plan(request) == [FAST_GUARD, 0]
+        fast = computer.preview(request, FAST_GUARD)
+        exact = computer.preview(request, 0)
+        assert fast.fast_guard and not exact.fast_guard and exact.per_frame
+        assert computer.plan(request) == [0]  # prepared: the exact stage alone
+        want = fresh.preview(request)
+        assert np.array_equal(exact.edited, want.edited) and np.array_equal(exact.P, want.P)
+        # both stages edit the frame the same way up to the guard's limit
+        assert not np.array_equal(fast.edited, reader.frame(33))
+        assert np.abs(fast.P - exact.P).max() < 0.5 * np.abs(exact.P - exact.Q).max() + 1e-9
+    finally:
+        computer.close()
+        fresh.close()

@@ -19,6 +19,10 @@ from tssw.errors import TsswError
 from tssw.modes.base import Clip, GeometricMode, warp_rows
 
 WARMUP = 8
+#: A preview stage (see ``PreviewComputer.plan``): the fold guard's limit from the frame
+#: alone, before the export's temporally coherent one (which evaluates the guard on the
+#: frames around: ~25 frames, ~150 ms at 720p on a newly prepared mode).
+FAST_GUARD = -1
 # Compute budget of the first (fast) preview stage: the 50 ms slider-to-preview target
 # less ~10 ms of request dispatch and display measured by app.bench_responsiveness.
 BUDGET_MS = 40.0
@@ -203,6 +207,7 @@ class PreviewResult:
     per_frame: bool = False  # a per-frame method (the default): no warm-up exists
     provisional: bool = False  # causal track of a clip still being analysed
     frame: np.ndarray | None = None  # the frame it edited (shown beside it when playing)
+    fast_guard: bool = False  # the first stage: the guard's own-frame limit (FAST_GUARD)
 
 
 class PreviewComputer:
@@ -359,7 +364,19 @@ class PreviewComputer:
         from tssw.pipeline import method_spec
 
         if method_spec(spec.method)[1] != "tssw":
-            return [0]  # per-frame methods have no state to warm up
+            # No state to warm up. A mode just (re)prepared, e.g. for a new slider value,
+            # has none of its fold guard's per-frame limits yet: the frame's own first, the
+            # export's temporally coherent limit right after (FoldGuard.scales: the frames
+            # it limited so far).
+            # The same on a frame whose coherent limit is not known yet (a new frame).
+            try:
+                mode, _ = self._prepare(spec, request.t)
+            except (TsswError, ValueError, OSError):
+                return [0]  # the preview stage reports it
+            guard = _coherent_guard(mode)
+            if guard is not None and request.t not in getattr(guard, "scales", {}):
+                return [FAST_GUARD, 0]
+            return [0]
         if self._continues(spec, request.t):
             return [spec.warmup]
         if np.isfinite(self._step_ms) and np.isfinite(self._final_ms):
@@ -377,10 +394,13 @@ class PreviewComputer:
         from tssw.pipeline import method_spec
 
         per_frame = method_spec(spec.method)[1] != "tssw"
+        fast = per_frame and warmup == FAST_GUARD
         if per_frame:
             warmup = 0  # a per-frame warp: frame t alone is what the export renders
         frame = self.frame(t)
         mode, clip = self._prepare(spec, t)
+        if fast:
+            mode = _own_frame_guard(mode, clip)
         has_face = clip.has_face()
         if not has_face[t]:
             self._warp_key = None
@@ -415,12 +435,37 @@ class PreviewComputer:
         if spec.compare_mba:
             mba_warper = self._new_warper(spec, "mba")
             mba_img = self._step(mode, clip, mba_warper, t, frame, final=True)[0]
+        if fast:  # the exact stage follows
+            return PreviewResult(t, edited, mba_img, Q, P, fld, stats, 0, _ms(t0), False,
+                                 provisional=spec.provisional, frame=frame,
+                                 fast_guard=True)  # fmt: skip
         if per_frame:  # nothing is missing: report the full warm-up as done
             return PreviewResult(t, edited, mba_img, Q, P, fld, stats, spec.warmup, _ms(t0),
                                  False, per_frame=True, provisional=spec.provisional,
                                  frame=frame)  # fmt: skip
         return PreviewResult(t, edited, mba_img, Q, P, fld, stats, warmup, _ms(t0), reused,
                              provisional=spec.provisional, frame=frame)  # fmt: skip
+
+
+def _coherent_guard(mode):
+    """The mode's fold guard when it makes its limit temporally coherent, else None."""
+    guard = getattr(mode, "guard", None)
+    return guard if getattr(guard, "edit", None) is not None and hasattr(guard, "reset") else None
+
+
+def _own_frame_guard(mode, clip):
+    """A shallow copy of a prepared mode whose fold guard limits each frame on its own
+    (``FoldGuard.reset(clip)`` without the edit): the preview's fast first stage. The copy
+    shares the prepared mode's read-only state, the guard's caches are its own."""
+    import copy
+
+    guard = _coherent_guard(mode)
+    if guard is None:
+        return mode
+    fast = copy.copy(mode)
+    fast.guard = copy.copy(guard)
+    fast.guard.reset(clip)
+    return fast
 
 
 def warmup_source_points(mode, Q: np.ndarray, t: int) -> np.ndarray | None:
