@@ -208,6 +208,7 @@ class PreviewResult:
     provisional: bool = False  # causal track of a clip still being analysed
     frame: np.ndarray | None = None  # the frame it edited (shown beside it when playing)
     fast_guard: bool = False  # the first stage: the guard's own-frame limit (FAST_GUARD)
+    report: dict | None = None  # mode_report() after this frame (guard note, retiming)
 
 
 class PreviewComputer:
@@ -435,16 +436,18 @@ class PreviewComputer:
         if spec.compare_mba:
             mba_warper = self._new_warper(spec, "mba")
             mba_img = self._step(mode, clip, mba_warper, t, frame, final=True)[0]
+        report = mode_report(mode)
         if fast:  # the exact stage follows
             return PreviewResult(t, edited, mba_img, Q, P, fld, stats, 0, _ms(t0), False,
                                  provisional=spec.provisional, frame=frame,
-                                 fast_guard=True)  # fmt: skip
+                                 fast_guard=True, report=report)  # fmt: skip
         if per_frame:  # nothing is missing: report the full warm-up as done
             return PreviewResult(t, edited, mba_img, Q, P, fld, stats, spec.warmup, _ms(t0),
                                  False, per_frame=True, provisional=spec.provisional,
-                                 frame=frame)  # fmt: skip
+                                 frame=frame, report=report)  # fmt: skip
         return PreviewResult(t, edited, mba_img, Q, P, fld, stats, warmup, _ms(t0), reused,
-                             provisional=spec.provisional, frame=frame)  # fmt: skip
+                             provisional=spec.provisional, frame=frame,
+                             report=report)  # fmt: skip
 
 
 def _coherent_guard(mode):
@@ -466,6 +469,19 @@ def _own_frame_guard(mode, clip):
     fast.guard = copy.copy(guard)
     fast.guard.reset(clip)
     return fast
+
+
+def mode_report(mode) -> dict:
+    """The mode's ``report()`` (the fold guard's note, the retiming's) plus, for a retimed
+    source, copies of its time-warp path: ``retime_map`` (T,) int, the source frame of
+    every target frame, and ``retime_ok`` (T,) bool, both faces present. Safe to hand to
+    the GUI thread."""
+    rep = dict(mode.report()) if hasattr(mode, "report") else {}
+    path, ok = getattr(mode, "map", None), getattr(mode, "ok", None)
+    if path is not None and ok is not None:
+        rep["retime_map"] = np.array(path, dtype=np.int64)
+        rep["retime_ok"] = np.array(ok, dtype=bool)
+    return rep
 
 
 def warmup_source_points(mode, Q: np.ndarray, t: int) -> np.ndarray | None:

@@ -92,6 +92,8 @@ class Export(QObject):
         text = f"{stats['frames']} frames written to {self.out} ({stats['fps']:.1f} fps)"
         if stats.get("track"):  # as `tssw render` reports it
             text += f"\n{track_line(stats['track'])}"
+        if stats.get("guard_note"):
+            text += f"\nfold guard: {stats['guard_note']}"
         for note in stats.get("warnings") or ():
             text += f"\nwarning: {note}"
         self.finished.emit(True, text)

@@ -4,10 +4,12 @@ The template is checked first (:mod:`tssw.modes.template`): the largest face is 
 others are named in the notes), a turned face is mirrored from its visible half or
 refused, and what is not skin (glasses, hair, hands) is masked out of the transfer.
 
-Per frame: the template is moved onto the face by the similarity of its stable points to
-the frame's (smoothed over the clip, so the template does not jitter with the detector),
-then the warper takes its 68 (+ 7 forehead) points onto the frame's, the skin mask riding
-along as the image's alpha. Both images are split into structure, skin-detail and colour
+Per frame: the template is moved onto the face by the affine fit of its outline, brows,
+eye corners and nose to the frame's (``ALIGN_ROWS``; smoothed over the clip, so the
+template does not jitter with the detector), then the warper takes its 68 (+ 7 forehead)
+points onto the frame's, the skin mask riding along as the image's alpha; where reaching
+them would fold the field over the face, the points near the fold give way
+(:meth:`guard.FoldGuard.local_scale`). Both images are split into structure, skin-detail and colour
 layers in CIELAB (:mod:`blending`); the frame's structure (its lighting) is always kept:
 
 - detail: ``D = D_frame + detail * skin * m * (D_template - D_frame)`` (``m`` the
@@ -36,6 +38,9 @@ from tssw.modes import blending, guard, pose
 from tssw.modes.base import Clip, check_range
 from tssw.modes.template import Template, prepare_template
 
+#: Rows the template is aligned on (per frame, an affine): the stable points (eye corners,
+#: nose), the jaw and the brows; the lips are left out (they move with speech).
+ALIGN_ROWS = np.r_[pose.STABLE68, pose.JAW, pose.BROWS]
 #: Bound of the skin-tone change (Lab a, b units) outside lips, eye shadow and cheeks.
 SKIN_SHIFT_MAX = 6.0
 
@@ -159,12 +164,16 @@ class MakeupMode:
 
         T = self.template68
         self.template_points = T if clip.forehead is None else np.vstack([T, place_forehead(T)])
-        ok = clip.has_face()
+        ok = self._has_face = clip.has_face()
         mats = np.tile(np.eye(2, 3), (clip.n_frames, 1, 1))
         for t in np.flatnonzero(ok):
-            # An affine, not a similarity: it takes up most of a turned head's foreshortening,
-            # so the non-rigid rest the warp must do (and could fold on) stays small.
-            mats[t] = pose.fit_affine(T[pose.STABLE68], clip.points[t][pose.STABLE68])
+            # An affine, not a similarity, fitted on the outline as well as the eyes and nose:
+            # it takes up most of a turned head's foreshortening and a face shape unlike the
+            # template's, so the non-rigid rest the warp must do (and could fold on) stays
+            # small. On the shared 720p clip the unguarded field's determinant goes from
+            # -0.5 (eyes and nose only) to +0.06, and the guard leaves the eyes and lips
+            # closer to the frame's (median 2.9 px off, was 3.6).
+            mats[t] = pose.fit_affine(T[ALIGN_ROWS], clip.points[t][ALIGN_ROWS])
         self.align = smooth_transforms(mats, ok)
 
     def targets(self, t: int, Q: np.ndarray) -> np.ndarray:
@@ -173,7 +182,17 @@ class MakeupMode:
         P = np.array(Q, dtype=np.float64)
         if self.template is None:
             return P
-        return self.guard.limit(t, pose.apply(self.align[t], self.template_points), P)
+        if self._guard_points(t) is None:
+            return P
+        return self.guard.transfer(t, self._guard_points, self.clip.n_frames, self.clip.fps)
+
+    def _guard_points(self, u: int):
+        """(aligned template points, frame points, composited outline) of frame ``u`` for
+        the fold guard, or None without a face."""
+        if not self._has_face[u]:
+            return None
+        P = np.array(self.clip.control_points(u), dtype=np.float64)
+        return pose.apply(self.align[u], self.template_points), P, guard.transfer_region(P)
 
     def source_image(self, t: int, frame: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The template (BGRA: alpha is its skin mask) moved onto frame ``t``'s face."""
@@ -203,8 +222,8 @@ class MakeupMode:
         skin_f = blending.feather(skin, radius)
         lab = blending.to_lab(frame[crop])
         S, D, ab = blending.decompose(lab, radius, fast=self.template is not None)
-        out = np.empty_like(lab)
         if self.template is None:
+            out = np.empty_like(lab)
             out[..., 0] = S + (1.0 - self.params.smooth * skin_f) * D
             out[..., 1:] = ab
             result = frame.copy()
@@ -212,12 +231,15 @@ class MakeupMode:
             return result
         p = self.params
         wt = warped[crop]
+        # Planes, not channels of (h, w, 3) arrays: arithmetic on contiguous float32
+        # planes is 2-3x cheaper than on strided channel views.
+        L, a, b = cv2.split(lab)
         # The template's skin mask (its alpha), softened: 0 where it showed no skin.
-        m = blending.feather(wt[..., 3], 1.5)[..., None] if wt.shape[2] == 4 else 1.0
+        m = blending.feather(wt[..., 3], 1.5) if wt.shape[2] == 4 else np.float32(1.0)
         tlab = blending.to_lab(np.ascontiguousarray(wt[..., :3]))
-        _, Dt, ab_t = blending.decompose(tlab, radius, fast=True)
-        m2 = m[..., 0] if np.ndim(m) else m
-        out[..., 0] = S + D + p.detail * skin_f * m2 * (Dt - D)
+        _, Dt, _ = blending.decompose(tlab, radius, fast=True)
+        _, at, bt = cv2.split(tlab)
+        out_l = S + D + (p.detail * skin_f * m) * (Dt - D)
         regions = region_masks(face.shape, local)
         # Template colour (over the frame's lightness, only on its skin), Poisson-blended
         # over the whole face: one region, so the lips and lids are not islands whose own
@@ -228,13 +250,13 @@ class MakeupMode:
             holes |= _poly(face.shape, local[part])
         open_part = 1.0 - blending.feather(holes, 1.5)
         colour_mask = cv2.erode(face, np.ones((3, 3), np.uint8))
-        m = m * open_part[..., None]
-        mixed = np.dstack([lab[..., 0], ab + m * (ab_t - ab)])
-        membrane = blending.lab_membrane(mixed, lab, colour_mask)
-        delta = mixed[..., 1:] + membrane[..., 1:] - ab
+        m = m * open_part
+        mixed_a, mixed_b = a + m * (at - a), b + m * (bt - b)
+        membrane = blending.lab_membrane(cv2.merge([L, mixed_a, mixed_b]), lab, colour_mask)
+        _, mem_a, mem_b = cv2.split(membrane)
+        da, db = mixed_a + mem_a - a, mixed_b + mem_b - b
         # Plain skin: a bounded share of the tone; the regions: their own weights.
-        size = np.linalg.norm(delta, axis=2, keepdims=True)
-        bounded = delta * np.minimum(1.0, SKIN_SHIFT_MAX / np.maximum(size, 1e-6))
+        bound = np.minimum(1.0, SKIN_SHIFT_MAX / np.maximum(np.sqrt(da * da + db * db), 1e-6))
         w_reg = np.zeros(face.shape, np.float32)
         present = np.zeros(face.shape, np.float32)
         for name in ("lips", "eye_shadow", "cheeks"):
@@ -242,9 +264,9 @@ class MakeupMode:
             w_reg = np.maximum(w_reg, getattr(p, name) * soft)
             present = np.maximum(present, soft)
         w_all = p.colour * self.colour_scale * blending.feather(colour_mask, radius) * open_part
-        change = (w_all * w_reg)[..., None] * delta
-        change += (w_all * (1.0 - present) * p.skin_tone)[..., None] * bounded
-        out[..., 1:] = ab + change
+        # change = w_reg delta + (1 - present) skin_tone bounded(delta), bounded = bound delta
+        gain = w_all * (w_reg + (1.0 - present) * p.skin_tone * bound)
+        out = cv2.merge([out_l, a + gain * da, b + gain * db])
         result = frame.copy()
         result[crop] = blending.from_lab(out)
         return result
