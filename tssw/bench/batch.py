@@ -1,12 +1,14 @@
 """Batch speed: 8 shared GRID clips, expression preset, 1 vs 2 workers, process pool vs Dask.
 
-Each executor is started and runs the batch once untimed (workers warm) before it is timed,
-the settings interleaved run by run; the clips' landmarks are
+Each executor is started and runs the batch once untimed (workers warm) before it is timed;
+the process pool's settings run first, interleaved run by run, then the Dask LocalCluster's
+(so no idle cluster takes CPU from the pool's runs); the clips' landmarks are
 tracked once beforehand (cached, as a batch rerun finds them) and that time is printed
 apart. A run is the wall time of :func:`tssw.batch.run_batch` over all clips with
 ``overwrite``; the table gives the median of ``--repeats`` runs, the speed-up over one
 pool worker, and the Dask LocalCluster against the pool with the same number of workers
-(target: 2 workers >= 1.7x one, Dask within 10% of the pool).
+(target: 2 workers >= 1.7x one, Dask within 10% of the pool); each run prints its seconds,
+CPU (the parent's apart) and every clip's seconds in its worker.
 """
 
 from __future__ import annotations
@@ -87,9 +89,31 @@ def _executor(kind: str, n: int):
         yield DaskExecutor(client)
 
 
+def _timed(s, ex, jobs, tmp, rep, pids, times, cpu, parent, per_clip) -> None:
+    """One batch on executor ``ex`` (setting ``s``); recorded unless ``rep`` < 0."""
+    from tssw.batch import run_batch
+
+    t0, c0 = time.perf_counter(), cpu_seconds(pids)
+    p0 = cpu_seconds([os.getpid()])
+    report = run_batch(jobs, tmp, ex, overwrite=True)
+    bad = [c for c in report["clips"] if c["status"] != "done"]
+    if bad:
+        raise RuntimeError(f"{bad[0]['input']}: {bad[0]['status']}: {bad[0]['reason']}")
+    if rep < 0:
+        return
+    times[s].append(time.perf_counter() - t0)
+    cpu[s].append(cpu_seconds(pids) - c0)
+    parent[s].append(cpu_seconds([os.getpid()]) - p0)
+    clip_s = [c["seconds"] for c in report["clips"]]
+    per_clip[s].append(clip_s)
+    print(f"  run {rep + 1} {s[0]} x{s[1]}: {times[s][-1]:.2f} s, CPU {cpu[s][-1]:.1f} s "
+          f"(parent {parent[s][-1]:.2f} s); per clip " + " ".join(f"{x:.2f}" for x in clip_s)
+          + f" s (sum {sum(clip_s):.1f}); load {load()}", flush=True)  # fmt: skip
+
+
 def run(args) -> dict:
     from tssw import presets
-    from tssw.batch import plan, run_batch
+    from tssw.batch import plan
     from tssw.pipeline import clip_landmarks
 
     clips = sorted(GRID.glob("*.mpg"))[: args.clips]
@@ -114,33 +138,35 @@ def run(args) -> dict:
         settings += [("dask", n) for n in counts]
     times: dict = {s: [] for s in settings}
     cpu: dict = {s: [] for s in settings}
-    with tempfile.TemporaryDirectory(prefix="tssw-bench-batch-") as tmp, ExitStack() as stack:
+    parent: dict = {s: [] for s in settings}  # CPU of this process (the batch's parent)
+    per_clip: dict = {s: [] for s in settings}  # seconds of each clip in its worker
+    kinds = ["pool"] + ([] if args.no_dask else ["dask"])
+    with tempfile.TemporaryDirectory(prefix="tssw-bench-batch-") as tmp:
         jobs = plan([str(c) for c in clips], tmp, look)
-        executors = {s: stack.enter_context(_executor(*s)) for s in settings}
-        pids = {s: worker_pids(ex) for s, ex in executors.items()}
-        # settings interleaved, so the load of a shared machine drifts across all of them
-        for rep in range(-1, args.repeats):  # run -1: untimed warm-up of every executor
-            for s, ex in executors.items():
-                t0, c0 = time.perf_counter(), cpu_seconds(pids[s])
-                report = run_batch(jobs, tmp, ex, overwrite=True)
-                if rep >= 0:
-                    times[s].append(time.perf_counter() - t0)
-                    cpu[s].append(cpu_seconds(pids[s]) - c0)
-                bad = [c for c in report["clips"] if c["status"] != "done"]
-                if bad:
-                    raise RuntimeError(f"{bad[0]['input']}: {bad[0]['status']}: {bad[0]['reason']}")
-                if rep >= 0:
-                    print(f"  run {rep + 1} {s[0]} x{s[1]}: {times[s][-1]:.2f} s, "
-                          f"CPU {cpu[s][-1]:.1f} s; load {load()}", flush=True)  # fmt: skip
+        # One kind at a time: an idle LocalCluster (its scheduler in this process, its
+        # workers' heartbeats) took about 1 s of CPU per pool run here, on 2 cores. Within a
+        # kind the worker counts are interleaved run by run, so a shared machine's load
+        # drifts across them alike.
+        for kind in kinds:
+            with ExitStack() as stack:
+                executors = {s: stack.enter_context(_executor(*s))
+                             for s in settings if s[0] == kind}  # fmt: skip
+                pids = {s: worker_pids(ex) for s, ex in executors.items()}
+                for rep in range(-1, args.repeats):  # run -1: untimed warm-up of each
+                    for s, ex in executors.items():
+                        _timed(s, ex, jobs, tmp, rep, pids[s], times, cpu, parent, per_clip)
     rows = [{"executor": k, "workers": n, "seconds": t, "median": float(np.median(t)),
-             "cpu_median": float(np.median(cpu[(k, n)]))}
+             "cpu_median": float(np.median(cpu[(k, n)])),
+             "parent_cpu_median": float(np.median(parent[(k, n)])),
+             "clip_seconds": per_clip[(k, n)],
+             "clip_median": float(np.median(per_clip[(k, n)]))}
             for (k, n), t in times.items()]  # fmt: skip
     base = next(r["median"] for r in rows if r["executor"] == "pool" and r["workers"] == counts[0])
     print(f"\nbatch of {len(clips)} GRID clips ({frames} frames), expression c = 1.3, "
           f"median of {args.repeats} runs; landmarks tracked once before: {tracking:.1f} s")  # fmt: skip
     print(
         f"{'executor':>10} {'workers':>7} {'median s':>9} {'fps':>7} {'speed-up':>9} "
-        f"{'vs pool':>8} {'CPU s':>7}"
+        f"{'vs pool':>8} {'CPU s':>7} {'parent':>7} {'clip s':>7}"
     )
     for r in rows:
         pool = next(p["median"] for p in rows if p["executor"] == "pool"
@@ -149,10 +175,13 @@ def run(args) -> dict:
         r["vs_pool"] = r["median"] / pool
         print(f"{r['executor']:>10} {r['workers']:>7} {r['median']:9.2f} "
               f"{frames / r['median']:7.1f} {r['speedup']:8.2f}x {r['vs_pool']:7.2f}x "
-              f"{r['cpu_median']:7.1f}")  # fmt: skip
+              f"{r['cpu_median']:7.1f} {r['parent_cpu_median']:7.2f} "
+              f"{r['clip_median']:7.2f}")  # fmt: skip
     print("targets: 2 workers >= 1.70x one; Dask time within 10% of the pool (vs pool <= 1.10x)")
     print(
-        f"CPU s: user + system time of the workers and this process per run; load now {load()}"
+        "CPU s: user + system time of the workers and this process per run, parent: of this "
+        "process alone; clip s: median seconds of one clip in its worker (load, landmarks, "
+        f"render, encode); load now {load()}"
         " (the kernel shares the CPU per session: on a busy machine more workers cannot "
         "get more of it)"
     )
