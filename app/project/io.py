@@ -10,6 +10,7 @@ Reading validates the whole document first (:mod:`app.project.schema`).
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
 
@@ -22,7 +23,10 @@ __all__ = ["FORMAT", "VERSION", "ProjectFileError", "apply", "read", "save", "to
 
 
 def _points_to_json(a: np.ndarray) -> list:
-    return [[None if not np.isfinite(v) else round(float(v), 3) for v in row] for row in a]
+    # Python floats (tolist), not numpy scalars: the same values, ~5x faster (the autosave
+    # of a 300-frame clip ran ~100 ms on the GUI thread)
+    rows = np.asarray(a, dtype=np.float64).tolist()
+    return [[round(v, 3) if math.isfinite(v) else None for v in row] for row in rows]
 
 
 def _points_from_json(rows: list, k: int) -> np.ndarray:
