@@ -123,7 +123,7 @@ class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, Fa
         # change (debounced: a slider drag writes once, when the user lets go).
         self.autosaver = files.Autosave()
         self.autosave_timer = QTimer(self, singleShot=True, interval=AUTOSAVE_DELAY_MS)
-        self.autosave_timer.timeout.connect(self.autosave_now)
+        self.autosave_timer.timeout.connect(lambda: self.autosave_now(background=True))
         p.changed.connect(self.autosave_timer.start)
         p.frame_changed.connect(lambda _: p.dirty and self.autosave_timer.start())
         p.modified_changed.connect(self.setWindowModified)
@@ -433,11 +433,12 @@ class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, Fa
         reset.triggered.connect(self.reset_layout)
         self.actions["reset_layout"] = reset
 
-    def autosave_now(self) -> None:
-        """Write this window's recovery file now (when there are unsaved changes)."""
+    def autosave_now(self, background: bool = False) -> None:
+        """Write this window's recovery file now (when there are unsaved changes); the
+        timer's writes go to disk on a thread (the GUI thread only snapshots)."""
         self.autosave_timer.stop()
         try:
-            self.autosaver.write(self.project)
+            self.autosaver.write(self.project, background)
         except (TsswError, OSError) as exc:
             self.statusBar().showMessage(f"autosave failed: {exc}", 8000)
 

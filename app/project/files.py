@@ -6,6 +6,8 @@ never offers to recover (or deletes) the live session of the first.
 
 from __future__ import annotations
 
+import contextlib
+import copy
 import os
 import uuid
 
@@ -18,6 +20,7 @@ from PySide6.QtCore import QSettings, QStandardPaths
 
 from app.project import io as project_io
 from app.project.model import Project
+from tssw.errors import TsswError
 
 MAX_RECENT = 8
 
@@ -74,16 +77,51 @@ class Autosave:
         self.path = os.path.join(folder, f"{self.id}.tssw.json")
         self._lock_path = os.path.join(folder, f"{self.id}.lock")
         self._lock = _try_lock(self._lock_path)
+        self._writer = None  # the background write in flight (a thread)
+        self._error = None  # what the last background write raised, reported at the next
 
-    def write(self, project: Project) -> bool:
-        """Write the recovery file when there are unsaved changes; True if written."""
+    def write(self, project: Project, background: bool = False) -> bool:
+        """Write the recovery file when there are unsaved changes; True if written.
+
+        The project is snapshotted here (on the caller's thread); with ``background`` the
+        JSON text is made and written (fsync, rename) on a thread, so the GUI thread does
+        not wait for the disk: ~50 ms of a 300-frame clip's autosave. A failure of that
+        write is raised by the next call."""
+        self.flush()
         if project.info is None or not project.dirty:
             return False
-        project_io.save(project, self.path, autosave=True)
+        doc = project_io.to_dict(project, True, None)
+        if not background:
+            project_io.write_document(self.path, doc)
+            return True
+        import threading
+
+        # the document's lists are its own; the mode settings are the project's dict
+        doc["mode_params"] = copy.deepcopy(doc["mode_params"])
+
+        def run() -> None:
+            try:
+                project_io.write_document(self.path, doc)
+            except (TsswError, OSError) as exc:
+                self._error = exc
+
+        self._writer = threading.Thread(target=run, name="tssw-autosave", daemon=True)
+        self._writer.start()
         return True
+
+    def flush(self) -> None:
+        """Wait for a background write; raise what it raised."""
+        writer, self._writer = self._writer, None
+        if writer is not None:
+            writer.join()
+        error, self._error = self._error, None
+        if error is not None:
+            raise error
 
     def clear(self) -> None:
         """Nothing to recover (saved, discarded, or a clean exit): remove the file."""
+        with contextlib.suppress(TsswError, OSError):
+            self.flush()  # a write still in flight would bring the file back
         if os.path.exists(self.path):
             os.unlink(self.path)
 

@@ -138,7 +138,11 @@ def _relative(path: str, folder: str) -> str | None:
 def save(project: Project, path: str, autosave: bool = False) -> None:
     """Write ``project`` to ``path`` atomically."""
     folder = None if autosave else os.path.dirname(os.path.abspath(path))
-    doc = to_dict(project, autosave, folder)
+    write_document(path, to_dict(project, autosave, folder))
+
+
+def write_document(path: str, doc: dict) -> None:
+    """Write a :func:`to_dict` document to ``path`` atomically (any thread)."""
     write_atomic(path, json.dumps(doc, separators=(",", ":")))
 
 
