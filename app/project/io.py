@@ -143,7 +143,20 @@ def save(project: Project, path: str, autosave: bool = False) -> None:
 
 def write_document(path: str, doc: dict) -> None:
     """Write a :func:`to_dict` document to ``path`` atomically (any thread)."""
-    write_atomic(path, json.dumps(doc, separators=(",", ":")))
+    write_atomic(path, dumps(doc))
+
+
+def dumps(doc: dict) -> str:
+    """Compact JSON of a project document, the landmarks frame by frame: one
+    ``json.dumps`` of a long clip's landmarks holds the GIL for tens of milliseconds (the
+    GUI thread waits that long behind a background autosave); many small ones let it in."""
+    sep = (",", ":")
+    frames = doc.get("landmarks")
+    rest = {k: v for k, v in doc.items() if k != "landmarks"}
+    if not frames or not rest:
+        return json.dumps(doc, separators=sep)
+    body = ",".join(f"{json.dumps(k)}:{json.dumps(v, separators=sep)}" for k, v in frames.items())
+    return json.dumps(rest, separators=sep)[:-1] + ',"landmarks":{' + body + "}}"
 
 
 def locate_clip(data: dict, project_path: str | None) -> str | None:
