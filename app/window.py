@@ -36,6 +36,7 @@ from app.window_playback import PlaybackWiring
 from app.window_queue import QueueActions
 from app.window_transport import TransportActions
 from app.workers.playback import Playback
+from app.workers.provisional import PROVISIONAL
 from app.workers.session import Session
 from tssw.errors import TsswError
 
@@ -122,7 +123,7 @@ class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, Fa
         # change (debounced: a slider drag writes once, when the user lets go).
         self.autosaver = files.Autosave()
         self.autosave_timer = QTimer(self, singleShot=True, interval=AUTOSAVE_DELAY_MS)
-        self.autosave_timer.timeout.connect(self.autosave_now)
+        self.autosave_timer.timeout.connect(lambda: self.autosave_now(background=True))
         p.changed.connect(self.autosave_timer.start)
         p.frame_changed.connect(lambda _: p.dirty and self.autosave_timer.start())
         p.modified_changed.connect(self.setWindowModified)
@@ -277,6 +278,10 @@ class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, Fa
             warm = f"warm-up {result.warmup} frames (MBA at t-{result.warmup})"
             if getattr(result, "per_frame", False):
                 warm = "smoothed track, per-frame warp (the export's frame)"
+            if result.fast_guard:
+                warm = "fast stage (fold guard from this frame alone; the export's frame follows)"
+            if result.provisional:
+                warm = PROVISIONAL
             elif result.reused_state:
                 warm = f"continued from frame {result.t - 1} ({result.warmup} warm-up frames)"
             text = (
@@ -285,6 +290,8 @@ class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, Fa
                 f"{result.compute_ms:.0f} ms"
             )
         self.solver_panel.status.setText(text)
+        if result.provisional and not self.statusBar().currentMessage():
+            self.statusBar().showMessage(f"preview {PROVISIONAL}", 4000)
 
     def _overlays(self) -> None:
         p, v = self.project, self.viewer
@@ -426,11 +433,12 @@ class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, Fa
         reset.triggered.connect(self.reset_layout)
         self.actions["reset_layout"] = reset
 
-    def autosave_now(self) -> None:
-        """Write this window's recovery file now (when there are unsaved changes)."""
+    def autosave_now(self, background: bool = False) -> None:
+        """Write this window's recovery file now (when there are unsaved changes); the
+        timer's writes go to disk on a thread (the GUI thread only snapshots)."""
         self.autosave_timer.stop()
         try:
-            self.autosaver.write(self.project)
+            self.autosaver.write(self.project, background)
         except (TsswError, OSError) as exc:
             self.statusBar().showMessage(f"autosave failed: {exc}", 8000)
 

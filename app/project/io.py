@@ -10,6 +10,7 @@ Reading validates the whole document first (:mod:`app.project.schema`).
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
 
@@ -22,7 +23,10 @@ __all__ = ["FORMAT", "VERSION", "ProjectFileError", "apply", "read", "save", "to
 
 
 def _points_to_json(a: np.ndarray) -> list:
-    return [[None if not np.isfinite(v) else round(float(v), 3) for v in row] for row in a]
+    # Python floats (tolist), not numpy scalars: the same values, ~5x faster (the autosave
+    # of a 300-frame clip ran ~100 ms on the GUI thread)
+    rows = np.asarray(a, dtype=np.float64).tolist()
+    return [[round(v, 3) if math.isfinite(v) else None for v in row] for row in rows]
 
 
 def _points_from_json(rows: list, k: int) -> np.ndarray:
@@ -67,9 +71,11 @@ def to_dict(project: Project, autosave: bool = False, folder: str | None = None)
                 "confidence": None
                 if not np.isfinite(project.confidence[t])
                 else float(project.confidence[t]),
+                **_point_confidence_json(project, t),
             }
             for t in t_done
         },
+        "cuts": sorted(int(k) for k in project.cuts),
         "landmark_edits": {str(t): _points_to_json(p) for t, p in project.landmark_edits.items()},
         "forehead_edits": {str(t): _points_to_json(p) for t, p in project.forehead_edits.items()},
         "keyframes": [
@@ -77,6 +83,15 @@ def to_dict(project: Project, autosave: bool = False, folder: str | None = None)
             for (m, k), keyed in project.keyframes.items()
         ],
     }
+
+
+def _point_confidence_json(project, t: int) -> dict:
+    """Frame ``t``'s per-point confidence where it differs from the frame's (a covered
+    part): most frames store none."""
+    pc, c = project.point_confidence[t], project.confidence[t]
+    if not np.isfinite(pc).all() or (np.isfinite(c) and np.all(np.abs(pc - c) < 5e-4)):
+        return {}
+    return {"point_confidence": [float(v) for v in np.clip(pc, 0.0, 1.0)]}
 
 
 def _umask() -> int:
@@ -123,8 +138,25 @@ def _relative(path: str, folder: str) -> str | None:
 def save(project: Project, path: str, autosave: bool = False) -> None:
     """Write ``project`` to ``path`` atomically."""
     folder = None if autosave else os.path.dirname(os.path.abspath(path))
-    doc = to_dict(project, autosave, folder)
-    write_atomic(path, json.dumps(doc, separators=(",", ":")))
+    write_document(path, to_dict(project, autosave, folder))
+
+
+def write_document(path: str, doc: dict) -> None:
+    """Write a :func:`to_dict` document to ``path`` atomically (any thread)."""
+    write_atomic(path, dumps(doc))
+
+
+def dumps(doc: dict) -> str:
+    """Compact JSON of a project document, the landmarks frame by frame: one
+    ``json.dumps`` of a long clip's landmarks holds the GIL for tens of milliseconds (the
+    GUI thread waits that long behind a background autosave); many small ones let it in."""
+    sep = (",", ":")
+    frames = doc.get("landmarks")
+    rest = {k: v for k, v in doc.items() if k != "landmarks"}
+    if not frames or not rest:
+        return json.dumps(doc, separators=sep)
+    body = ",".join(f"{json.dumps(k)}:{json.dumps(v, separators=sep)}" for k, v in frames.items())
+    return json.dumps(rest, separators=sep)[:-1] + ',"landmarks":{' + body + "}}"
 
 
 def locate_clip(data: dict, project_path: str | None) -> str | None:
@@ -170,11 +202,14 @@ def apply(project: Project, data: dict, modified: bool = False) -> None:
         )
     n = project.frame_count
     detected, confidence = project.detected.copy(), project.confidence.copy()
+    point_confidence = project.point_confidence.copy()
     analysed = project.analysed.copy()
     for key, entry in data["landmarks"].items():
         t = int(key)
         detected[t] = _points_from_json(entry["points"], 68)
         confidence[t] = np.nan if entry["confidence"] is None else entry["confidence"]
+        pc = entry.get("point_confidence")
+        point_confidence[t] = confidence[t] if pc is None else pc
         analysed[t] = True
     landmark_edits = {int(t): _points_from_json(p, 68) for t, p in data["landmark_edits"].items()}
     forehead_edits = {int(t): _points_from_json(p, 7) for t, p in data["forehead_edits"].items()}
@@ -183,6 +218,7 @@ def apply(project: Project, data: dict, modified: bool = False) -> None:
         params[mode].update(values)
     # Everything is built: apply it at once.
     project.detected, project.confidence, project.analysed = detected, confidence, analysed
+    project.point_confidence, project.cuts = point_confidence, set(data["cuts"])
     project.landmark_edits, project.forehead_edits = landmark_edits, forehead_edits
     project.mode_params = params
     project.keyframes = {  # validated by the schema (frames inside the clip, ramps known)

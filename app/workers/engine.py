@@ -19,6 +19,10 @@ from tssw.errors import TsswError
 from tssw.modes.base import Clip, GeometricMode, warp_rows
 
 WARMUP = 8
+#: A preview stage (see ``PreviewComputer.plan``): the fold guard's limit from the frame
+#: alone, before the export's temporally coherent one (which evaluates the guard on the
+#: frames around: ~25 frames, ~150 ms at 720p on a newly prepared mode).
+FAST_GUARD = -1
 # Compute budget of the first (fast) preview stage: the 50 ms slider-to-preview target
 # less ~10 ms of request dispatch and display measured by app.bench_responsiveness.
 BUDGET_MS = 40.0
@@ -130,9 +134,16 @@ class PreviewSpec:
     keyframes: tuple = ()
     # Frames whose landmarks the user corrected (the track smoother weighs them more).
     corrected: tuple = field(default=(), compare=False, repr=False)
+    # Confidences and shot cuts (``app.workers.track.TrackInfo``; None: full confidence
+    # where a face is), shared by every request of the same ``version``.
+    track: object = field(default=None, compare=False, repr=False)
+    # Analysis still running: the preview smooths the first ``analysed`` frames causally
+    # (``app.workers.provisional``) instead of the export's zero-lag smoothing.
+    provisional: bool = False
+    analysed: int = field(default=-1, compare=False)
 
     def mode_key(self) -> tuple:
-        return (self.mode, self.mode_params, self.version, self.keyframes)
+        return (self.mode, self.mode_params, self.version, self.keyframes, self.provisional)
 
     def edit_weight(self, n: int) -> np.ndarray | None:
         """(n,) per-frame edit weight of the keyframes (None when nothing is keyed)."""
@@ -147,6 +158,15 @@ class PreviewSpec:
 
     def warp_key(self) -> tuple:
         return self.mode_key() + (self.alpha, self.beta, self.method)
+
+    def output_key(self) -> tuple:
+        """What the edited frames depend on: :meth:`warp_key` without alpha and beta when
+        the method's warper does not use them (the per-frame MBA of ``smooth``, the default,
+        and ``mba``), so moving those sliders there re-renders nothing."""
+        from tssw.pipeline import method_spec
+
+        solver = (self.alpha, self.beta) if method_spec(self.method)[1] != "mba" else ()
+        return self.mode_key() + (self.method, *solver)
 
 
 @dataclass(frozen=True)
@@ -185,6 +205,9 @@ class PreviewResult:
     compute_ms: float
     reused_state: bool = False
     per_frame: bool = False  # a per-frame method (the default): no warm-up exists
+    provisional: bool = False  # causal track of a clip still being analysed
+    frame: np.ndarray | None = None  # the frame it edited (shown beside it when playing)
+    fast_guard: bool = False  # the first stage: the guard's own-frame limit (FAST_GUARD)
     report: dict | None = None  # mode_report() after this frame (guard note, retiming)
 
 
@@ -212,6 +235,8 @@ class PreviewComputer:
         self._clip: Clip | None = None
         self._track_key = None
         self._track = None
+        self._causal = None  # CausalTrack while the clip is being analysed
+        self._prov = None  # (settings..., frames analysed) of the mode prepared provisionally
         # Measured costs (ms) of one warm-up step and of the final step, for plan().
         self._step_ms = np.nan
         self._final_ms = np.nan
@@ -229,11 +254,13 @@ class PreviewComputer:
         return self.reader.frame(t)
 
     # ---- preview -----------------------------------------------------------------------
-    def _prepare(self, spec: PreviewSpec):
+    def _prepare(self, spec: PreviewSpec, t: int = -1):
         from tssw.pipeline import method_spec
 
         # the mode is prepared on the clip it will edit: the smoothed or the raw track
         key = (spec.mode_key(), method_spec(spec.method)[0])
+        if self._mode_key != key and self._provisional_covers(spec, t):
+            return self._mode, self._clip
         if self._mode_key != key:
             if self._mode is not None and hasattr(self._mode, "close"):
                 self._mode.close()
@@ -242,14 +269,45 @@ class PreviewComputer:
             mode = make_mode(spec.mode, dict(spec.mode_params))
             mode.prepare(self._clip)
             self._mode, self._mode_key = mode, key
+            n = len(spec.points)
+            upto = (spec.analysed if spec.analysed >= 0 else n) if spec.provisional else 0
+            self._prov = (spec.mode, spec.mode_params, spec.keyframes, spec.method, upto)
             self._warp_key = None
         return self._mode, self._clip
 
+    def _provisional_covers(self, spec: PreviewSpec, t: int) -> bool:
+        """While the clip is analysed each chunk of landmarks makes a new spec; the mode
+        prepared on an earlier chunk's causal track still serves frame ``t`` when that
+        chunk reached a second past ``t`` (the fold guard looks that far around) and no
+        earlier landmark changed: a causal track's past does not change as frames arrive.
+        Keeping it keeps the mode's per-frame caches (the guard's scales) warm."""
+        prov = self._prov
+        if not spec.provisional or prov is None or self._mode is None or t < 0:
+            return False
+        *settings, upto = prov
+        if tuple(settings) != (spec.mode, spec.mode_params, spec.keyframes, spec.method):
+            return False
+        margin = max(1, int(round(float(self.info.fps))))
+        causal = self._causal
+        return t + margin < upto and causal is not None and causal.unchanged(spec.points, upto)
+
     def _track_clip(self, spec: PreviewSpec) -> Clip:
-        """:func:`method_clip`, the smoothed track cached per landmark version and method."""
-        key = (spec.version, spec.method, spec.mode_key()[3])
+        """:func:`method_clip`, the smoothed track cached per landmark version and method;
+        while the clip is being analysed, the causal track of the frames analysed so far
+        (for the smoothing methods; the others use the raw track anyway)."""
+        from tssw.pipeline import method_spec
+
+        key = (spec.version, spec.method, spec.mode_key()[3], spec.provisional)
         if self._track_key != key:
-            self._track = method_clip(spec, (self.info.height, self.info.width), self.info.fps)
+            size = (self.info.height, self.info.width)
+            if spec.provisional and method_spec(spec.method)[0]:
+                if self._causal is None:
+                    from app.workers.provisional import CausalTrack
+
+                    self._causal = CausalTrack(float(self.info.fps))
+                self._track = self._causal.clip(spec, size)
+            else:
+                self._track = method_clip(spec, size, self.info.fps)
             self._track_key = key
         return self._track
 
@@ -307,7 +365,19 @@ class PreviewComputer:
         from tssw.pipeline import method_spec
 
         if method_spec(spec.method)[1] != "tssw":
-            return [0]  # per-frame methods have no state to warm up
+            # No state to warm up. A mode just (re)prepared, e.g. for a new slider value,
+            # has none of its fold guard's per-frame limits yet: the frame's own first, the
+            # export's temporally coherent limit right after (FoldGuard.scales: the frames
+            # it limited so far).
+            # The same on a frame whose coherent limit is not known yet (a new frame).
+            try:
+                mode, _ = self._prepare(spec, request.t)
+            except (TsswError, ValueError, OSError):
+                return [0]  # the preview stage reports it
+            guard = _coherent_guard(mode)
+            if guard is not None and request.t not in getattr(guard, "scales", {}):
+                return [FAST_GUARD, 0]
+            return [0]
         if self._continues(spec, request.t):
             return [spec.warmup]
         if np.isfinite(self._step_ms) and np.isfinite(self._final_ms):
@@ -325,14 +395,18 @@ class PreviewComputer:
         from tssw.pipeline import method_spec
 
         per_frame = method_spec(spec.method)[1] != "tssw"
+        fast = per_frame and warmup == FAST_GUARD
         if per_frame:
             warmup = 0  # a per-frame warp: frame t alone is what the export renders
         frame = self.frame(t)
-        mode, clip = self._prepare(spec)
+        mode, clip = self._prepare(spec, t)
+        if fast:
+            mode = _own_frame_guard(mode, clip)
         has_face = clip.has_face()
         if not has_face[t]:
             self._warp_key = None
-            return PreviewResult(t, frame, None, None, None, None, {}, 0, _ms(t0))
+            return PreviewResult(t, frame, None, None, None, None, {}, 0, _ms(t0),
+                                 provisional=spec.provisional, frame=frame)  # fmt: skip
         # The warm-up window stops at the last face-less frame: the pipeline restarts
         # from MBA when a face returns, so the preview must too.
         start = t
@@ -363,11 +437,38 @@ class PreviewComputer:
             mba_warper = self._new_warper(spec, "mba")
             mba_img = self._step(mode, clip, mba_warper, t, frame, final=True)[0]
         report = mode_report(mode)
+        if fast:  # the exact stage follows
+            return PreviewResult(t, edited, mba_img, Q, P, fld, stats, 0, _ms(t0), False,
+                                 provisional=spec.provisional, frame=frame,
+                                 fast_guard=True, report=report)  # fmt: skip
         if per_frame:  # nothing is missing: report the full warm-up as done
             return PreviewResult(t, edited, mba_img, Q, P, fld, stats, spec.warmup, _ms(t0),
-                                 False, per_frame=True, report=report)  # fmt: skip
+                                 False, per_frame=True, provisional=spec.provisional,
+                                 frame=frame, report=report)  # fmt: skip
         return PreviewResult(t, edited, mba_img, Q, P, fld, stats, warmup, _ms(t0), reused,
+                             provisional=spec.provisional, frame=frame,
                              report=report)  # fmt: skip
+
+
+def _coherent_guard(mode):
+    """The mode's fold guard when it makes its limit temporally coherent, else None."""
+    guard = getattr(mode, "guard", None)
+    return guard if getattr(guard, "edit", None) is not None and hasattr(guard, "reset") else None
+
+
+def _own_frame_guard(mode, clip):
+    """A shallow copy of a prepared mode whose fold guard limits each frame on its own
+    (``FoldGuard.reset(clip)`` without the edit): the preview's fast first stage. The copy
+    shares the prepared mode's read-only state, the guard's caches are its own."""
+    import copy
+
+    guard = _coherent_guard(mode)
+    if guard is None:
+        return mode
+    fast = copy.copy(mode)
+    fast.guard = copy.copy(guard)
+    fast.guard.reset(clip)
+    return fast
 
 
 def mode_report(mode) -> dict:
@@ -405,38 +506,18 @@ def _ms(t0: float) -> float:
     return 1e3 * (time.perf_counter() - t0)
 
 
-def spec_clip(spec: PreviewSpec, size: tuple[int, int], fps) -> Clip:
-    """The engine's Clip for a spec: landmarks with edits, forehead points propagated."""
-    return Clip(
-        points=spec.points,
-        forehead=clip_forehead(spec.points, spec.forehead_anchors),
-        size=size,
-        fps=float(fps),
-        weight=spec.edit_weight(len(spec.points)),
-    )
-
-
 def method_clip(spec: PreviewSpec, size: tuple[int, int], fps) -> Clip:
-    """The clip the mode sees under the spec's method: for the smoothing methods (the
-    default) the track smoothed exactly as the export's (``tssw.pipeline.prepare_clip``),
-    the raw landmarks otherwise."""
-    from tssw.pipeline import method_spec
-
-    base = spec_clip(spec, size, fps)
-    if not method_spec(spec.method)[0]:
-        return base
+    """The clip the mode sees under the spec's method, exactly as the export's
+    (``tssw.pipeline.prepare_clip`` on the same sequence: confidences, cuts, corrections,
+    fades; :func:`app.workers.track.track_clip`), keyframe weights multiplied in."""
     from types import SimpleNamespace
 
-    from tssw.temporal import prepare_track
+    from app.workers.track import track_clip
 
     n = len(spec.points)
-    corrected = np.zeros(n, bool)
-    corrected[list(spec.corrected)] = True
-    seq = SimpleNamespace(points=spec.points, forehead=base.forehead, confidence=np.ones(n),
-                          corrected=corrected, cuts=[])  # fmt: skip
-    tr = prepare_track(seq, float(fps))
-    weight = tr.weight if base.weight is None else tr.weight * base.weight
-    return Clip(tr.points, tr.forehead, base.size, base.fps, weight=weight)
+    info = SimpleNamespace(path="", width=int(size[1]), height=int(size[0]), frame_count=n,
+                           fps=fps)  # fmt: skip
+    return track_clip(spec, info)[0]
 
 
 def new_warper(spec: PreviewSpec, size: tuple[int, int], level: int = 6, method=None):
@@ -449,22 +530,13 @@ def new_warper(spec: PreviewSpec, size: tuple[int, int], level: int = 6, method=
                   motion_compensation=motion)  # fmt: skip
 
 
-def spec_sequence(info: ClipInfo, spec: PreviewSpec, confidence: np.ndarray,
-                  corrected: np.ndarray):  # fmt: skip
-    """A ``tssw.landmarks.sequence.LandmarkSequence`` of the spec's landmarks (with edits,
-    forehead points propagated): what the export writes for ``tssw.pipeline.render``.
-    ``confidence`` (T,) per-frame fit confidence (NaN: none), ``corrected`` (T,) bool."""
-    from tssw.landmarks.sequence import LandmarkSequence, VideoIdentity
+def spec_sequence(info: ClipInfo, spec: PreviewSpec, identify: bool = True):
+    """The ``tssw.landmarks.sequence.LandmarkSequence`` of the spec (landmarks with edits,
+    forehead points propagated, confidences, cuts): what ``tssw render`` would read.
+    ``identify`` hashes the clip into its identity (for a landmarks file)."""
+    from app.workers.track import track_sequence
 
-    return LandmarkSequence(
-        video=VideoIdentity.from_info(info, info.path),
-        points=np.array(spec.points),
-        confidence=np.nan_to_num(np.asarray(confidence, float), nan=0.0),
-        forehead=clip_forehead(spec.points, spec.forehead_anchors),
-        corrected=np.asarray(corrected, bool),
-        meta={"tool": "tssw-studio"},
-        forehead_anchors=sorted(int(t) for t in spec.forehead_anchors),
-    )
+    return track_sequence(info, spec, identify=identify)
 
 
 def snapshot_points(project) -> tuple[np.ndarray, dict]:

@@ -21,9 +21,19 @@ from app.workers.engine import FrameRequest, PreviewSpec, mode_kwargs, snapshot_
 from app.workers.render import RenderService
 from app.workers.retrack import Retracker
 from app.workers.threads import PreviewService, start_generator, wait_for
+from app.workers.track import TrackInfo
 
 #: Playhead moves closer together than this are a scrub: previews wait until it rests.
 SCRUB_GAP_S = 0.25
+#: After a request the curves' analysis waits this long for the user to stop.
+INTERACTIVE_S = 0.5
+
+
+def _settings(spec) -> tuple:
+    """What a preview shows besides the landmarks (a provisional one stays valid when only
+    more landmarks arrived)."""
+    return (spec.mode, spec.mode_params, spec.alpha, spec.beta, spec.method, spec.keyframes,
+            spec.compare_mba, spec.provisional)  # fmt: skip
 
 
 class Session(QObject):
@@ -78,7 +88,9 @@ class Session(QObject):
         self.render = RenderService(self)
         self.render.failed.connect(lambda text: self.status.emit(f"render cache: {text}"))
         self.playing = False  # set by the window's playback: cached frames skip previews
+        self._played_t = -1  # the last frame shown while playing
         self.exporting = False  # rendering ahead waits while an export runs
+        self._warp_resume = False  # the curves' run was stopped by an export
         self._render_timer = QTimer(self, singleShot=True, interval=400)
         self._last_move = (-1, 0.0)  # (frame, time) of the last playhead move
         self._scrub_timer = QTimer(self, singleShot=True, interval=int(1e3 * SCRUB_GAP_S))
@@ -92,7 +104,12 @@ class Session(QObject):
         self._spec_cache: tuple[int, tuple, PreviewSpec] | None = None
         self.last_latency_ms = {"frame": np.nan, "preview": np.nan, "preview_full": np.nan}
         self._last_answered = None
+        self._result_spec: PreviewSpec | None = None  # the spec ``result`` was computed for
         self._missing = ""
+        # Until this time (perf_counter) the user is moving something: the curves' warp
+        # analysis waits, so the cores go to the frames and previews asked for.
+        self._interactive_until = 0.0
+        self._warp_run_key = self._warp_done_key = None  # output keys of the curves
         p = self.project
         p.frame_changed.connect(lambda _: self.request())
         p.frame_changed.connect(self._render_follows)
@@ -151,6 +168,7 @@ class Session(QObject):
         self.stop_workers()
         self.undo.clear()
         self.original, self.original_t, self.result = None, -1, None
+        self._result_spec = self._warp_done_key = None
         self.render.reset()
         self.proxy_in_use = False
         self.project.set_clip(info)
@@ -228,6 +246,7 @@ class Session(QObject):
             old.finished.disconnect()
             old.quit()
             wait_for(old)
+        self.project.cuts.clear()  # found again by this run
         self.analysis_worker = start_generator(
             analysis.landmark_analysis,
             info.path,
@@ -241,9 +260,10 @@ class Session(QObject):
     def _on_analysis(self, item) -> None:
         kind = item[0]
         if kind == "points":
-            _, start, pts, conf, faces = item
+            _, start, pts, conf, faces, point_conf, cuts = item
             self.project.faces[start : start + len(faces)] = faces
-            self.project.set_detected(start, pts, conf)
+            self.project.cuts.update(cuts)
+            self.project.set_detected(start, pts, conf, point_confidence=point_conf)
         elif kind == "thumb":
             self.thumbnail = item[1:]
             self.thumbnail_ready.emit(*item[1:])
@@ -304,16 +324,25 @@ class Session(QObject):
             self._render_timer.start()
 
     def set_exporting(self, on: bool) -> None:
-        """While an export runs it has the cores: rendering ahead stops, and resumes after."""
+        """While an export runs it has the cores: rendering ahead and the per-frame curves
+        (both in this process, holding the GIL the GUI thread needs) stop, and resume after."""
         self.exporting = bool(on)
         if on:
             self._render_timer.stop()
             self.render.stop_rendering()
+            self._warp_timer.stop()
+            if self.warp_worker is not None:
+                self._abandon_warp()
+                self._warp_resume = True
         else:
             self._render_timer.start()
+            if self._warp_resume:  # the curves were stopped for the export
+                self._warp_resume = False
+                self._warp_timer.start()
 
     def set_playing(self, on: bool) -> None:
         self.playing = bool(on)
+        self._played_t = -1
         if on:
             self._render_timer.stop()
             self.start_render()
@@ -325,42 +354,59 @@ class Session(QObject):
         spec = self.spec()
         if spec is None or p.info is None or self.analysis_worker is not None:
             return
+        if not self.playing and self._user_interacting():
+            # Still scrubbing or dragging: building the renderer and its first frame
+            # cannot be interrupted, so wait for the user to stop.
+            self._render_timer.start()
+            return
         if self.exporting:
             self.render.retarget(spec)
             return
         if self.missing_input():
             self.render.retarget(spec)  # nothing to render until the input is given
             return
-        corrected = np.zeros(p.frame_count, bool)
-        corrected[p.corrected_frames()] = True
-        self.render.start(spec, p.info, p.confidence, corrected, p.in_point, p.out_point + 1,
-                          p.current_frame)  # fmt: skip
+        self.render.start(spec, p.info, p.in_point, p.out_point + 1, p.current_frame)
 
     # ---- warp analysis (per-frame curves) ------------------------------------------------
+    def _abandon_warp(self) -> None:
+        """Stop the curves' run without waiting for it (it stops at its next frame); its
+        remaining messages are no longer wanted."""
+        old, self.warp_worker = self.warp_worker, None
+        for sig in (old.yielded, old.finished, old.errored):
+            # an error of the abandoned run, after the window closed, reached a deleted
+            # status signal ("Signal source has been deleted")
+            with contextlib.suppress(RuntimeError, TypeError):
+                sig.disconnect()
+        old.quit()
+
     def start_warp_analysis(self) -> None:
-        if self.warp_worker is not None:
-            # Abandon the old run without waiting for it (it stops at its next frame);
-            # its remaining messages are no longer wanted.
-            old, self.warp_worker = self.warp_worker, None
-            for sig in (old.yielded, old.finished, old.errored):
-                # an error of the abandoned run, after the window closed, reached a deleted
-                # status signal ("Signal source has been deleted")
-                with contextlib.suppress(RuntimeError, TypeError):
-                    sig.disconnect()
-            old.quit()
         spec = self.spec()
+        if (spec is not None and self.warp_worker is None
+                and self._warp_done_key == spec.output_key()):  # fmt: skip
+            return  # the curves are those of these parameters (alpha moved under MBA)
+        if self.warp_worker is not None:
+            self._abandon_warp()
         info = self.project.info
         if spec is None or info is None or self.analysis_worker is not None:
+            return
+        if self.exporting:
+            self._warp_resume = True  # after the export
+            return
+        if self._user_interacting():
+            self._warp_timer.start()  # its set-up cannot pause: after the user stops
             return
         if self.missing_input():
             return  # the mode cannot edit anything yet: no curves to compute
         self.warp_started.emit()
+        self._warp_run_key = spec.output_key()
         self.warp_worker = start_generator(
             analysis.warp_analysis,
             spec,
             (info.height, info.width),
             float(info.fps),
-            on_yield=self.warp_value.emit,
+            6,
+            self._user_interacting,
+            on_yield=self._on_warp_item,
             on_error=lambda exc: self.status.emit(f"warp analysis: {exc}"),
             on_done=self._warp_finished,
         )
@@ -368,9 +414,19 @@ class Session(QObject):
     warp_started = Signal()
     warp_value = Signal(object)
 
+    def _on_warp_item(self, item) -> None:
+        if item[0] == "warp":  # not the "paused" beats
+            self.warp_value.emit(item)
+
     def _warp_finished(self) -> None:
         self.warp_worker = None
+        self._warp_done_key = self._warp_run_key
         self.warp_done.emit()
+
+    def _user_interacting(self) -> bool:
+        """True while the user moves the playhead or a parameter (called off the GUI
+        thread: reads one float)."""
+        return time.perf_counter() < self._interactive_until
 
     # ---- preview requests ----------------------------------------------------------------
     def spec(self) -> PreviewSpec | None:
@@ -388,15 +444,20 @@ class Session(QObject):
                 values[param] = keyed_mode_value(mode, param, keys)
                 keyframes.append((param, keys))
         params, keyframes = tuple(sorted(values.items())), tuple(keyframes)
+        # While the analysis runs the preview is provisional (causal smoothing of the
+        # frames analysed so far, which lead the clip: the analysis streams in order).
+        provisional = self.analysis_worker is not None
+        analysed = int(np.argmin(p.analysed)) if provisional and not p.analysed.all() else -1
         key = (p.version, (p.mode, params, p.alpha, p.beta, p.method, self.warmup,
-                           self.compare_mba, keyframes))  # fmt: skip
+                           self.compare_mba, keyframes, provisional, analysed))  # fmt: skip
         if self._spec_cache is not None and self._spec_cache[:2] == key:
             return self._spec_cache[2]
         points, forehead = snapshot_points(p)
         spec = PreviewSpec(
             p.mode, params, p.alpha, p.beta, p.method, points, forehead, p.version,
             self.warmup, self.compare_mba, keyframes,
-            tuple(int(t) for t in p.corrected_frames()),
+            tuple(int(t) for t in p.corrected_frames()), TrackInfo.of_project(p),
+            provisional, analysed,
         )  # fmt: skip
         self._spec_cache = (*key, spec)
         return spec
@@ -429,6 +490,17 @@ class Session(QObject):
         if spec is not None and self.playing and self.render.frame(t) is not None:
             spec = None  # playing a rendered frame: only the original is needed
         now = time.perf_counter()
+        self._interactive_until = now + INTERACTIVE_S
+        if spec is not None and t == self.original_t and self.original is not None:
+            # A parameter moved on the frame on screen: no need to fetch the frame again.
+            self._scrub_timer.stop()
+            if self._shown_is(spec, t):
+                # Nothing the edited frame depends on changed: it is already the answer.
+                self._last_answered = FrameRequest(t, spec, now)
+                self.last_latency_ms["preview"] = 0.0
+                return
+            self.preview.request_preview(FrameRequest(t, spec, now))
+            return
         last_t, last = self._last_move
         if t != last_t:
             self._last_move = (t, now)
@@ -440,6 +512,14 @@ class Session(QObject):
                 return
         self._scrub_timer.stop()
         self.preview.request(FrameRequest(t, spec, now))
+
+    def _shown_is(self, spec: PreviewSpec, t: int) -> bool:
+        """True when the preview on screen is frame ``t`` rendered as ``spec`` renders it."""
+        r, done = self.result, self._result_spec
+        if r is None or r.t != t or done is None or done.compare_mba != spec.compare_mba:
+            return False
+        final = r.per_frame or r.reused_state or r.warmup >= spec.warmup
+        return final and done.output_key() == spec.output_key()
 
     def _scrub_rested(self) -> None:
         p = self.project
@@ -483,19 +563,55 @@ class Session(QObject):
         self.original, self.original_t = frame, request.t
         keep = self.result is not None and self.result.t == request.t
         edited = self.result.edited if keep else self.render.frame(request.t)
+        spec = request.preview
+        if edited is None and self.playing and spec is not None and spec.provisional:
+            # Playing while the clip is analysed (nothing is rendered ahead yet): this
+            # frame is shown with its preview, edited, when that arrives (_on_preview).
+            return
+        self._played_t = request.t
         self.frame_shown.emit(request.t, frame, edited)
 
     def _on_preview(self, request: FrameRequest, result) -> None:
-        if request.t != self.project.current_frame or self._missing:
+        if self._missing:
+            return
+        if self.playing and result.provisional:
+            self._play_provisional(request, result)
+            return
+        if request.t != self.project.current_frame:
             return
         current = self.spec()
         if current is not None and request.preview is not None and request.preview != current:
-            return  # stale parameters: a newer request is on its way
+            if not (result.provisional and current.provisional
+                    and _settings(request.preview) == _settings(current)):  # fmt: skip
+                return  # stale parameters: a newer request is on its way
+            # only more landmarks arrived: a causal frame does not depend on them
         latency = 1e3 * (time.perf_counter() - request.issued)
         if request is not self._last_answered:
             self._last_answered = request
             self.last_latency_ms["preview"] = latency  # the first (fast) stage
         if result.warmup >= self.warmup or result.reused_state:
             self.last_latency_ms["preview_full"] = latency
-        self.result = result
+        self.result, self._result_spec = result, request.preview
         self.preview_shown.emit(request, result)
+
+    def _play_provisional(self, request: FrameRequest, result) -> None:
+        """Playing while the clip is analysed: nothing is rendered ahead yet, so frames are
+        shown with their (causal, provisional) previews as these arrive, edited, even a
+        frame or two behind the playhead; fewer frames a second, none unedited. A causal
+        preview of frame t only depends on frames <= t, so one made before the latest
+        chunk of landmarks arrived is still right."""
+        current, spec = self.spec(), request.preview
+        if current is None or spec is None or _settings(spec) != _settings(current):
+            return  # the user changed a parameter: a newer request is on its way
+        if request.t <= self._played_t or request.t > self.project.current_frame:
+            return  # never backwards
+        self._played_t = request.t
+        self.result, self._result_spec = result, spec
+        if request is not self._last_answered:
+            self._last_answered = request
+            self.last_latency_ms["preview"] = 1e3 * (time.perf_counter() - request.issued)
+        edited = result.edited if result.P is not None else None
+        original = result.frame if result.frame is not None else result.edited
+        self.frame_shown.emit(result.t, original, edited)
+        if request.t == self.project.current_frame:
+            self.preview_shown.emit(request, result)
