@@ -85,6 +85,11 @@ def test_3d_heights_are_to_scale_and_the_section_starts_on_the_face(qtbot):
     field = np.zeros((2, 120, 160), np.float32)
     field[0, 60, 40:120] = np.linspace(0, 3, 80)
     plots.set_field(field, (40, 30, 120, 90))
+    assert plots.field is None  # hidden: applied once shown (or flushed)
+    plots.set_field(np.zeros_like(field), None)
+    plots.set_field(field, (40, 30, 120, 90))  # a burst: only the newest is applied
+    plots.flush()
+    assert plots.field is field
     assert plots.cursor[1] == 60  # the ROI's centre row, not row 0
     x, y = plots.curve_dx.getData()
     assert np.isclose(np.max(y), 3.0)

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 import pyqtgraph as pg
-from PySide6.QtCore import Qt
+from PySide6.QtCore import Qt, QTimer
 from PySide6.QtWidgets import QLabel, QTabWidget, QVBoxLayout, QWidget
 
 _CMAP = "CET-D1"  # diverging: zero displacement is the neutral colour
@@ -46,6 +46,12 @@ class SurfacePlots(QWidget):
         super().__init__(parent)
         self.field: np.ndarray | None = None
         self.cursor = (0, 0)
+        # set_field only keeps the newest field; the plots take it in a later event-loop
+        # pass (and not at all while hidden), so a burst of previews costs one update and
+        # it never shares a pass with the viewer's repaint (issue 10: the GUI stall).
+        self._pending = None
+        self._apply_timer = QTimer(self, singleShot=True, interval=0)
+        self._apply_timer.timeout.connect(self._apply)
         layout = QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
         self.tabs = QTabWidget()
@@ -129,7 +135,29 @@ class SurfacePlots(QWidget):
 
     # ---- data --------------------------------------------------------------------------
     def set_field(self, field: np.ndarray | None, roi=None) -> None:
-        """Show a (2, H, W) float32 backward displacement (None clears the plots)."""
+        """Show a (2, H, W) float32 backward displacement (None clears the plots), in the
+        next event-loop pass when visible, else once shown."""
+        self._pending = (field, roi)
+        if self.isVisible():
+            self._apply_timer.start()
+
+    def flush(self) -> None:
+        """Apply a field given to :meth:`set_field` now (tests, screenshots)."""
+        self._apply_timer.stop()
+        self._apply()
+
+    def showEvent(self, event) -> None:  # noqa: N802 (Qt API)
+        super().showEvent(event)
+        if self._pending is not None:
+            self._apply_timer.start()
+
+    def _apply(self) -> None:
+        if self._pending is None:
+            return
+        (field, roi), self._pending = self._pending, None
+        self._show(field, roi)
+
+    def _show(self, field: np.ndarray | None, roi=None) -> None:
         self.field = field
         if field is None:
             for image in self.images:
