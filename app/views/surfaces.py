@@ -11,6 +11,8 @@ displacement stays flat where a 20 px one stands up; a grid of 10 px squares giv
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pyqtgraph as pg
 from PySide6.QtCore import Qt, QTimer
@@ -20,6 +22,9 @@ _CMAP = "CET-D1"  # diverging: zero displacement is the neutral colour
 Z_EXAGGERATION = 20.0  # the 3D height is the displacement times this, on the x/y scale
 GRID_PX = 10  # the 3D grid's squares, frame pixels
 COLOUR_PX = 2.0  # the 3D colours saturate at this displacement (fixed too, never per frame)
+#: The plots take a new field at most this often, s: their repaint costs ~40 ms of GUI
+#: thread (axes, colour bars, images), ~100 ms while the analysis holds the GIL (issue 10).
+MIN_APPLY_INTERVAL_S = 0.25
 
 
 def surface_heights(crop: np.ndarray, roi_width: int) -> np.ndarray:
@@ -52,6 +57,7 @@ class SurfacePlots(QWidget):
         self._pending = None
         self._apply_timer = QTimer(self, singleShot=True, interval=0)
         self._apply_timer.timeout.connect(self._apply)
+        self._applied_at = -1e9
         layout = QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
         self.tabs = QTabWidget()
@@ -138,8 +144,12 @@ class SurfacePlots(QWidget):
         """Show a (2, H, W) float32 backward displacement (None clears the plots), in the
         next event-loop pass when visible, else once shown."""
         self._pending = (field, roi)
-        if self.isVisible():
-            self._apply_timer.start()
+        if self.isVisible() and not self._apply_timer.isActive():
+            self._schedule()
+
+    def _schedule(self) -> None:
+        wait = self._applied_at + MIN_APPLY_INTERVAL_S - time.perf_counter()
+        self._apply_timer.start(max(0, int(1e3 * wait)))
 
     def flush(self) -> None:
         """Apply a field given to :meth:`set_field` now (tests, screenshots)."""
@@ -148,13 +158,14 @@ class SurfacePlots(QWidget):
 
     def showEvent(self, event) -> None:  # noqa: N802 (Qt API)
         super().showEvent(event)
-        if self._pending is not None:
-            self._apply_timer.start()
+        if self._pending is not None and not self._apply_timer.isActive():
+            self._schedule()
 
     def _apply(self) -> None:
         if self._pending is None:
             return
         (field, roi), self._pending = self._pending, None
+        self._applied_at = time.perf_counter()
         self._show(field, roi)
 
     def _show(self, field: np.ndarray | None, roi=None) -> None:
