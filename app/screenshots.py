@@ -71,8 +71,13 @@ def main(argv: list[str] | None = None) -> int:
     app.setOrganizationName("TSSW-screenshots")
     app.setApplicationName("TSSW Studio")
     QStandardPaths.setTestModeEnabled(True)
+    # Fresh settings: the editor's QSettings("TSSW", ...) is NativeFormat, so both formats
+    # point at a new folder (test mode alone shares ~/.qttest with the offscreen tests, whose
+    # 640x480 windows were restored here as a saved geometry).
+    fresh = tempfile.mkdtemp()
     QSettings.setDefaultFormat(QSettings.Format.IniFormat)
-    QSettings.setPath(QSettings.Format.IniFormat, QSettings.Scope.UserScope, tempfile.mkdtemp())
+    for fmt in (QSettings.Format.IniFormat, QSettings.Format.NativeFormat):
+        QSettings.setPath(fmt, QSettings.Scope.UserScope, fresh)
     win = MainWindow(quiet=True)
     win.show()
     win.open_path(str(SAMPLE))
