@@ -153,3 +153,22 @@ def test_cli_main_command(tmp_path, seq, capsys):
     assert "strength must be in [0.0, 1.0]" in capsys.readouterr().err
     assert main(["render", str(SAMPLE), "-o", str(out), "--mode", "replacement"]) == 1
     assert "--source" in capsys.readouterr().err
+
+
+def test_a_cache_entry_of_another_tracker_version_is_tracked_again(cache, seq):
+    import json
+
+    from tssw.landmarks import cache as lmcache
+    from tssw.video import open_video
+
+    with open_video(SAMPLE) as reader:
+        info = reader.info
+    key = lmcache.source_key(SAMPLE)
+    entry = lmcache.entry_path(key, info.frame_count)
+    lmcache.store(seq, key)
+    assert lmcache.load(SAMPLE, info, key) is not None
+    doc = json.loads(entry.read_text())
+    doc["meta"]["track_version"] = lmcache.TRACK_VERSION - 1  # written by an older tracker
+    entry.write_text(json.dumps(doc))
+    assert lmcache.load(SAMPLE, info, key) is None
+    assert not entry.exists()  # deleted, so the next render tracks with this tracker
