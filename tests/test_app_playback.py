@@ -33,9 +33,14 @@ def test_cached_range_plays_all_edited_at_the_clip_rate(qtbot, window, tmp_path)
     p.set_frame(A)
     p.set_in_point(A)
     p.set_out_point(B)
+    # frames the cache rendered around the playhead before the range was set (on a loaded
+    # machine frame 0 can be done first), and at most one frame in flight then
+    early = _cached(win).copy()
     qtbot.waitUntil(lambda: _cached(win)[A : B + 1].all(), timeout=60_000)
     # The cache bar covers the rendered range only (rendering stays inside in/out).
-    assert not _cached(win)[:A].any() and not _cached(win)[B + 1 :].any()
+    outside = _cached(win) & ~early
+    outside[A : B + 1] = False
+    assert outside.sum() <= 1, np.flatnonzero(outside)
     # Preview = export: the cached frames are the frames the export writes (lossless
     # H.264, compared in luma: yuv420p halves the chroma).
     out = tmp_path / "whole.mp4"
