@@ -34,19 +34,28 @@ checked, the others scale with them.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import Delaunay
 
-from tssw.lattice import bspline_basis
+from tssw.modes.guard_field import LEVEL, field_min_det, jacobian_det, mba_levels
+from tssw.modes.guard_triangles import (
+    SLIVER,
+    TRI_MIN,
+    checked_triangles,
+    clip_triangles,
+    max_gradient,
+    triangle_limit,
+)
 from tssw.region import face_region
+
+__all__ = [
+    "DENSE_MIN", "LEVEL", "MIN_DET", "SLIVER", "TRI_MIN", "FoldGuard", "clip_triangles",
+    "field_min_det", "jacobian_det", "max_gradient", "mba_levels", "transfer_region",
+    "triangle_limit",
+]  # fmt: skip
 
 #: The determinant every mode promises for its field (the README's target).
 MIN_DET = 0.2
-#: Triangle area ratio bounds (check 1) and the MBA field's bound (check 2).
-TRI_MIN = 0.1
+#: The MBA field's bound (check 2; check 1's is guard_triangles.TRI_MIN).
 DENSE_MIN = 0.35
-#: Triangles of quality (4 sqrt(3) area / sum of squared edges, 1 for equilateral) below
-#: this are left out of the triangle check.
-SLIVER = 0.15
 #: Transfer modes, FoldGuard.scale only: the hull checked is the targets' shrunk by this.
 FACE_SHRINK = 0.85
 #: Transfer modes: the composited face's outline checked is grown by this about its centre.
@@ -57,10 +66,6 @@ LOCAL_STEPS = 4
 #: land). The eyelids are not among them: a template's eye more open than the frame's is the
 #: commonest fold, and the eye itself is never transferred.
 FIXED_ROWS = np.arange(17, 27).tolist() + [36, 39, 42, 45] + np.arange(48, 68).tolist()
-#: Rows of the inner lips (68-point layout), left out of the clip's fixed triangulation.
-INNER_LIPS = list(range(60, 68))
-#: Lattice level of the field check (the warper's default).
-LEVEL = 6
 # Fast path: where the displacement's piecewise-linear gradient over the (well-shaped)
 # triangles of the points and the ring stays below this spectral norm, the smooth field's
 # determinant stays far above DENSE_MIN ((1 - 0.2)^2 = 0.64 for the PL map), so the dense
@@ -68,249 +73,6 @@ LEVEL = 6
 FAST_GRADIENT = 0.2
 #: Half-width in seconds of the geometric modes' temporal erosion and mean of the scale.
 COHERENT_S = 0.25
-
-
-def _tri_areas(pts: np.ndarray, tri: np.ndarray) -> np.ndarray:
-    a, b, c = pts[tri[:, 0]], pts[tri[:, 1]], pts[tri[:, 2]]
-    e1, e2 = b - a, c - a
-    return e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
-
-
-def _triangles(src: np.ndarray, n_points: int, fixed: np.ndarray | None) -> np.ndarray:
-    """Checked triangles (M, 3) of ``src`` = the ``n_points`` points then the ring.
-
-    ``fixed`` (None: per-frame Delaunay with slivers left out) is a clip's own
-    triangulation of the points (:meth:`FoldGuard.reset`): the same triangles in every
-    frame, so the check is continuous in the points. The triangles that touch the ring are
-    still the frame's Delaunay ones; a fixed triangle degenerate in this very frame
-    (quality below ``SLIVER / 3``) is skipped, its area ratio meaning nothing.
-    """
-    tri = Delaunay(src).simplices
-    if fixed is not None:
-        tri = np.vstack([fixed, tri[(tri >= n_points).any(axis=1)]])
-    a0 = _tri_areas(src, tri)
-    edges2 = sum(((src[tri[:, i]] - src[tri[:, (i + 1) % 3]]) ** 2).sum(1) for i in range(3))
-    quality = 2 * np.sqrt(3) * np.abs(a0) / np.maximum(edges2, 1e-12)
-    keep = (quality > (SLIVER if fixed is None else SLIVER / 3)) & (np.abs(a0) > 1e-9)
-    return tri[keep]
-
-
-def triangle_limit(
-    S: np.ndarray, P: np.ndarray, ring: np.ndarray, lo: float = TRI_MIN, tri=None, checked=None
-) -> float:
-    """Largest ``s`` in [0, 1] keeping every triangle's area ratio in ``[lo, 1/lo]``.
-
-    Parameters
-    ----------
-    S, P : (K, 2) finite source points and targets.
-    ring : (R, 2) fixed points (zero displacement) around the face.
-    tri : (M, 3) int rows of ``S``, or None: the triangles checked (see :func:`_triangles`).
-    checked : (M, 3) int rows of ``S`` and the ring: the checked triangles already found
-        by :func:`_triangles` (``tri`` is then not used).
-    """
-    src = np.vstack([S, ring])
-    d = np.vstack([P - S, np.zeros_like(ring)])
-    if not np.abs(d).max() > 0:
-        return 1.0
-    # Slivers (e.g. a closed mouth's inner lips) flip under any motion without the smooth
-    # field folding: only well-shaped triangles are checked.
-    tri = _triangles(src, len(S), tri) if checked is None else checked
-    a0 = _tri_areas(src, tri)
-    p0, p1, p2 = (src[tri[:, i]] for i in range(3))
-    f0, f1, f2 = (d[tri[:, i]] for i in range(3))
-    e1, e2, g1, g2 = p1 - p0, p2 - p0, f1 - f0, f2 - f0
-
-    def cross(u, v):
-        return u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
-
-    # area(s) / area(0) = 1 + b s + c s^2
-    b = (cross(e1, g2) + cross(g1, e2)) / a0
-    c = cross(g1, g2) / a0
-    best = 1.0
-    for k in (lo, 1.0 / lo):
-        # c s^2 + b s + (1 - k) = 0: the first root in (0, 1]
-        cc, bb, kk = c, b, 1.0 - k
-        lin = np.abs(cc) < 1e-12
-        with np.errstate(divide="ignore", invalid="ignore"):
-            r_lin = np.where(lin & (np.abs(bb) > 1e-12), -kk / bb, np.inf)
-            disc = bb**2 - 4 * cc * kk
-            sq = np.sqrt(np.where(disc >= 0, disc, np.nan))
-            r1 = (-bb - sq) / (2 * cc)
-            r2 = (-bb + sq) / (2 * cc)
-        roots = np.stack([r_lin, np.where(lin, np.inf, r1), np.where(lin, np.inf, r2)])
-        roots = np.where(np.isfinite(roots) & (roots > 0), roots, np.inf)
-        best = min(best, float(roots.min()))
-    return best
-
-
-def max_gradient(S: np.ndarray, P: np.ndarray, ring: np.ndarray, tri=None, checked=None) -> float:
-    """Largest spectral norm of the piecewise-linear gradient of ``P - S`` over the
-    checked triangles (:func:`_triangles`) of ``S`` and the fixed ``ring`` (zero
-    displacement)."""
-    src = np.vstack([S, ring])
-    d = np.vstack([P - S, np.zeros_like(ring)])
-    tri = _triangles(src, len(S), tri) if checked is None else checked
-    if not len(tri):
-        return np.inf
-    E = np.stack([src[tri[:, 1]] - src[tri[:, 0]], src[tri[:, 2]] - src[tri[:, 0]]], -1)
-    F = np.stack([d[tri[:, 1]] - d[tri[:, 0]], d[tri[:, 2]] - d[tri[:, 0]]], -1)
-    G = F @ np.linalg.inv(E)  # (n, 2, 2): d(displacement)/d(position) per triangle
-    return float(np.linalg.norm(G, ord=2, axis=(1, 2)).max())
-
-
-def clip_triangles(clip, rows: np.ndarray) -> np.ndarray | None:
-    """One triangulation (M, 3) of the clip's points ``rows`` (indices into those rows).
-
-    Delaunay of the clip's median face (every face frame's points taken to the first's
-    by the similarity of the stable points, at most 200 frames sampled), slivers left
-    out. None when the clip has no face.
-    """
-    from tssw.modes import pose
-
-    face = np.flatnonzero(clip.has_face())
-    if not len(face):
-        return None
-    pick = face[np.linspace(0, len(face) - 1, min(len(face), 200)).round().astype(int)]
-    ref = clip.control_points(int(pick[0]))
-    shapes = []
-    for u in pick:
-        Q = clip.control_points(int(u))
-        if np.isfinite(Q[rows]).all():
-            A = pose.fit_similarity(Q[pose.STABLE68], ref[pose.STABLE68])
-            shapes.append(pose.apply(A, Q[rows]))
-    if not shapes:
-        return None
-    med = np.median(np.stack(shapes), axis=0)
-    tri = Delaunay(med).simplices
-    a0 = _tri_areas(med, tri)
-    edges2 = sum(((med[tri[:, i]] - med[tri[:, (i + 1) % 3]]) ** 2).sum(1) for i in range(3))
-    keep = 2 * np.sqrt(3) * np.abs(a0) > SLIVER * edges2
-    # The inner lips of a closed mouth are one line pressed together: their crossing is
-    # invisible and the field's own check still holds there. On a photo animated with
-    # known motion such a triangle limited a beauty edit to 76% median (the true points,
-    # whose mouth triangulates otherwise: 92%).
-    inner = np.isin(np.asarray(rows), INNER_LIPS)
-    return tri[keep & ~inner[tri].all(axis=1)]
-
-
-def _cells(coord: np.ndarray, spacing: float, nodes: int):
-    g = np.asarray(coord, dtype=np.float64) / spacing
-    i = np.clip(np.floor(g).astype(np.int64), 0, nodes - 4)
-    return i, bspline_basis(g - i)
-
-
-def _dense_basis(coord: np.ndarray, spacing: float, nodes: int) -> np.ndarray:
-    i, b = _cells(coord, spacing, nodes)
-    out = np.zeros((len(coord), nodes))
-    np.put_along_axis(out, i[:, None] + np.arange(4), b, axis=1)
-    return out
-
-
-def mba_levels(size, points: np.ndarray, values: np.ndarray, start: int, level: int = LEVEL):
-    """Multilevel B-spline approximation as a list of (spacing, lattice (2, m, n)) levels.
-
-    The same fit as :func:`tssw.mba.mba` (each level's BA on the previous levels'
-    residuals; the sum of the levels' surfaces equals ``mba``'s refined lattice), written
-    with ``np.bincount`` instead of sparse matrices: the guard runs it on every edited
-    frame, where the sparse version cost ~7 ms at 720p.
-    """
-    H, W = size
-    res = np.asarray(values, dtype=np.float64).copy()
-    levels = []
-    for lv in range(start, level + 1):
-        s = min(H, W) / 2**lv
-        m, n = int(np.ceil((H - 1) / s)) + 3, int(np.ceil((W - 1) / s)) + 3
-        i, by = _cells(points[:, 1], s, m)
-        j, bx = _cells(points[:, 0], s, n)
-        w = (by[:, :, None] * bx[:, None, :]).reshape(len(points), 16)
-        idx = (i[:, None] + np.arange(4))[:, :, None] * n + (j[:, None] + np.arange(4))[:, None, :]
-        idx = idx.reshape(len(points), 16)
-        w2 = w * w
-        sw2 = w2.sum(axis=1)
-        den = np.bincount(idx.ravel(), w2.ravel(), minlength=m * n)
-        lat = np.zeros((2, m * n))
-        safe = np.where(den > 0, den, 1.0)
-        for k in range(2):
-            num = np.bincount(idx.ravel(), (w2 * w * (res[:, k] / sw2)[:, None]).ravel(),
-                              minlength=m * n)  # fmt: skip
-            lat[k] = np.where(den > 0, num / safe, 0.0)
-            res[:, k] -= (w * lat[k][idx]).sum(axis=1)
-        levels.append((s, lat.reshape(2, m, n)))
-    return levels
-
-
-def field_min_det(
-    S: np.ndarray, P: np.ndarray, size, *, level: int = LEVEL, step: float | None = None,
-    within: np.ndarray | None = None, where: bool = False,
-):  # fmt: skip
-    """Minimum Jacobian determinant of the MBA field taking ``P`` to ``S`` (ring pinned).
-
-    Parameters
-    ----------
-    S, P : (K, 2) finite source points and targets.
-    size : (height, width) of the frame.
-    level : finest lattice level (the warper's).
-    step : sampling distance in pixels of the finite differences, over the warper's ROI
-        (None: the face's size / 80, at least 3).
-    within : (M, 2) polygon, or None: only samples inside its convex hull count (a
-        transfer mode composites only the face; a fold outside it is never seen).
-    where : also return the (x, y) pixel of the minimum.
-    """
-    H, W = size
-    if step is None:  # about 80 samples across the face: the field is smooth at that scale
-        step = max(3.0, float(np.ptp(P, axis=0).max()) / 80.0)
-    region = face_region(np.vstack([S, P]), H, W, level)
-    pts = np.vstack([P, region.ring])
-    vals = np.vstack([S - P, np.zeros_like(region.ring)])
-    e = 1.0  # tssw.solver.OUTSIDE_MARGIN_PX
-    inside = (pts[:, 0] >= -e) & (pts[:, 0] <= W - 1 + e) & (pts[:, 1] >= -e)
-    inside &= pts[:, 1] <= H - 1 + e
-    none = (1.0, None) if where else 1.0
-    if not inside[: len(P)].any():
-        return none
-    x0, y0, x1, y1 = region.roi
-    if within is not None:  # only the polygon's box is sampled
-        wl = np.floor(np.asarray(within).min(axis=0) - step).astype(int)
-        wh = np.ceil(np.asarray(within).max(axis=0) + step).astype(int)
-        x0, y0 = max(x0, wl[0]), max(y0, wl[1])
-        x1, y1 = min(x1, wh[0]), min(y1, wh[1])
-    xs = np.arange(x0, x1 - 1, step, dtype=float)
-    ys = np.arange(y0, y1 - 1, step, dtype=float)
-    if len(xs) < 2 or len(ys) < 2:
-        return none
-    fx = np.zeros((len(ys), len(xs)))
-    fy = np.zeros_like(fx)
-    for s, lat in mba_levels(size, pts[inside], vals[inside], region.start_level, level):
-        by = _dense_basis(ys, s, lat.shape[1])
-        bx = _dense_basis(xs, s, lat.shape[2])
-        fx += by @ lat[0] @ bx.T
-        fy += by @ lat[1] @ bx.T
-    dfx_dy, dfx_dx = np.gradient(fx, step)
-    dfy_dy, dfy_dx = np.gradient(fy, step)
-    det = (1 + dfx_dx) * (1 + dfy_dy) - dfx_dy * dfy_dx
-    if within is not None:
-        import cv2
-
-        poly = (np.asarray(within, dtype=np.float64) - (x0, y0)) / step
-        inside = np.zeros(det.shape, np.uint8)
-        cv2.fillConvexPoly(inside, cv2.convexHull(np.round(poly).astype(np.int32)), 1)
-        if not inside.any():
-            return none
-        det = np.where(inside > 0, det, np.inf)
-    k = int(np.argmin(det))
-    low = float(det.flat[k])
-    if not where:
-        return low
-    r, c = np.unravel_index(k, det.shape)
-    return low, (float(xs[c]), float(ys[r]))
-
-
-def jacobian_det(field: np.ndarray) -> np.ndarray:
-    """Jacobian determinant (H, W) of ``p -> p + field(p)`` for a (2, H, W) field."""
-    fx, fy = np.asarray(field[0], np.float64), np.asarray(field[1], np.float64)
-    dfx_dy, dfx_dx = np.gradient(fx)
-    dfy_dy, dfy_dx = np.gradient(fy)
-    return (1 + dfx_dx) * (1 + dfy_dy) - dfx_dy * dfy_dx
 
 
 def transfer_region(P: np.ndarray, grow: float = FACE_GROW) -> np.ndarray:
@@ -381,7 +143,7 @@ class FoldGuard:
         s = 1.0
         if not self.face_only:
             ring = face_region(np.vstack([S, P]), H, W, LEVEL).ring
-            checked = _triangles(np.vstack([S, ring]), len(S), tri)  # one Delaunay for both
+            checked = checked_triangles(np.vstack([S, ring]), len(S), tri)  # one Delaunay for both
             g = max_gradient(S, P, ring, checked=checked)
             if g < FAST_GRADIENT:
                 return 1.0, (1.0 - g) ** 2
