@@ -75,6 +75,24 @@ FAST_GRADIENT = 0.2
 COHERENT_S = 0.25
 
 
+def erode_then_mean(t: int, r: int, n: int, value):
+    """The mean over the frames ``u`` of ``[t - r, t + r]`` of the minimum of ``value(v)``
+    over ``[u - r, u + r]`` (frames ``0 .. n - 1``; ``value(u)``: a scale, an array of
+    per-row scales, or None for a frame that takes no part, e.g. without a face).
+
+    ``t`` lies in the erosion window of every frame of the mean, so the result is at most
+    ``value(t)`` (element-wise) and changes smoothly from frame to frame. ``value`` is called
+    several times per frame: it should be cached.
+    """
+
+    def values(a, b):
+        out = (value(u) for u in range(max(a, 0), min(b, n - 1) + 1))
+        return [x for x in out if x is not None]
+
+    around = [u for u in range(max(t - r, 0), min(t + r, n - 1) + 1) if value(u) is not None]
+    return np.mean([np.min(values(u - r, u + r), axis=0) for u in around], axis=0)
+
+
 def transfer_region(P: np.ndarray, grow: float = FACE_GROW) -> np.ndarray:
     """Outline (M, 2) of the face a transfer mode composites, from its (68 + F, 2) targets:
     the jaw and the forehead rows (or the lifted brows, :func:`blending.face_outline`),
@@ -263,18 +281,12 @@ class FoldGuard:
 
             r = max(1, int(round(COHERENT_S * float(fps))))
 
-            def frames(a, b):
-                out = [
-                    (u, self._transfer_raw(u, points))
-                    for u in range(max(a, 0), min(b, n_frames - 1) + 1)
-                ]
-                return [(u, x[0]) for u, x in out if x is not None and len(x[0]) == len(P)]
+            def rows_scales(u):
+                x = self._transfer_raw(u, points)
+                return x[0] if x is not None and len(x[0]) == len(P) else None
 
-            # Erosion over +-r then mean over +-r, per row: at most the frame's own scales
-            # in every row (t lies in the window of every frame of its mean), and smooth.
-            eroded = [np.min([w for _, w in frames(u - r, u + r)], axis=0)
-                      for u, _ in frames(t - r, t + r)]  # fmt: skip
-            mean = np.mean(eroded, axis=0)
+            # per row: at most the frame's own scales in every row, and smooth
+            mean = erode_then_mean(t, r, n_frames, rows_scales)
             rows = warp_rows(len(P))
             ok = np.isfinite(S[rows]).all(1) & np.isfinite(P[rows]).all(1)
             w, det = own
@@ -355,16 +367,11 @@ class FoldGuard:
         and the field's determinant moves towards 1 as ``s`` shrinks). Frames without a face
         take no part.
         """
-        r, n = self.radius, len(self._has)
-
-        def frames(a, b):
-            return [u for u in range(max(a, 0), min(b, n - 1) + 1) if self._has[u]]
-
-        around = frames(t - r, t + r)
-        if t not in around:
+        if not self._has[t]:
             return self.raw[t][0]
-        eroded = [min(self._raw(v) for v in frames(u - r, u + r)) for u in around]
-        return min(float(np.mean(eroded)), self.raw[t][0])
+        mean = erode_then_mean(t, self.radius, len(self._has),
+                               lambda u: self._raw(u) if self._has[u] else None)  # fmt: skip
+        return min(float(mean), self.raw[t][0])
 
     def report(self) -> dict:
         """What the guard did over the frames seen so far (JSON-friendly)."""
