@@ -267,9 +267,14 @@ def main(argv=None) -> int:
     load_ms = 1e3 * (time.perf_counter() - t_load)
     win = MainWindow(quiet=True, allow_gl=False)
     win.resize(1500, 950)
-    win.show()
     dog = Watchdog()
     dog.start()
+    win.show()
+    # The window paints itself once before the user can open anything: that first paint
+    # (every dock laid out and drawn) is reported on its own, not as a stall of the open.
+    wait(app, lambda: False, 0.5)
+    first_paint = dog.worst
+    dog.reset()
     s = win.session
     t_open = time.perf_counter()
     win.open_path(clip)  # opens on a worker: the loop keeps turning meanwhile
@@ -278,7 +283,7 @@ def main(argv=None) -> int:
     stall_opening = dog.worst
     wait(app, lambda: s.analysis_worker is None, 300)
     wait(app, lambda: s.warp_worker is None, 300)
-    stall_open = dog.worst
+    stall_open, own_open = dog.worst, dog.worst_own
 
     # Slider -> preview, at a frame well inside the clip.
     win.project.set_frame(20)
@@ -313,6 +318,8 @@ def main(argv=None) -> int:
         "longest_gui_stall_during_open_and_analysis_ms": 1e3 * stall_open,
         "open_ms": open_ms,
         "longest_gui_stall_during_open_ms": 1e3 * stall_opening,
+        "longest_own_stall_during_open_and_analysis_ms": 1e3 * own_open,
+        "first_paint_ms": 1e3 * first_paint,
         "detector_load_at_startup_ms": load_ms,
         "window_sweep_max_viewer_resizes": sweep_worst,
     }
@@ -333,6 +340,9 @@ def main(argv=None) -> int:
         f"  longest GUI stall        {figures['longest_gui_stall_ms']:7.1f} ms (target < 100; "
         f"{figures['longest_gui_stall_during_open_and_analysis_ms']:.1f} during open+analysis)"
     )
+    print(f"  open+analysis stall      {1e3 * own_open:7.1f} ms with the editor's own threads "
+          "busy (the rest: the OS ran other processes)")  # fmt: skip
+    print(f"  first paint of the window{1e3 * first_paint:7.1f} ms (before anything is opened)")
     print(f"  opening the clip         {open_ms:7.1f} ms on a worker "
           f"(longest GUI stall meanwhile {1e3 * stall_opening:.1f} ms)")  # fmt: skip
     print(f"  detector load            {load_ms:7.1f} ms once at startup, before the window shows")

@@ -12,7 +12,7 @@ import os
 import time
 
 import numpy as np
-from PySide6.QtCore import Qt
+from PySide6.QtCore import Qt, QTimer
 from PySide6.QtWidgets import QFileDialog, QMessageBox
 
 from app.project import files
@@ -56,8 +56,8 @@ class FileActions:
             self.progress.hide()
         self.statusBar().clearMessage()
         if ok and not path.endswith(".json"):
-            files.add_recent(path)
-            self._refresh_recent()
+            # Writing the settings file takes ~15 ms: not in the pass that adopts the clip.
+            QTimer.singleShot(0, self, lambda: (files.add_recent(path), self._refresh_recent()))
 
     # ---- unsaved changes ---------------------------------------------------------------
     def maybe_save(self, before: str) -> bool:

@@ -157,6 +157,8 @@ class ClipCurves(pg.GraphicsLayoutWidget):
         self.items[name].setData(np.arange(len(y)), y)
         floor = next(c[4] for c in CURVES if c[0] == name)
         top = nice_top(np.asarray(y, float), floor)
+        if self.tops.get(name) == top:
+            return  # the same axis: redrawing it is ~100 Python calls into Qt (issue 10)
         self.tops[name] = top
         plot = self.plot_items[name]
         # The top is labelled a little below the plot's edge; 0 (the bottom) is a tick

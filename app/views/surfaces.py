@@ -27,6 +27,24 @@ COLOUR_PX = 2.0  # the 3D colours saturate at this displacement (fixed too, neve
 MIN_APPLY_INTERVAL_S = 0.25
 
 
+def nice_level(v: float) -> float:
+    """The colour scale's bound for a largest |displacement| ``v`` (px): ``v`` rounded up
+    to 1, 2 or 5 times a power of ten (at least 0.001). The colour bars and the
+    cross-section's value axis keep it until the field outgrows it or shrinks below a
+    fifth of it, so their axes are not redrawn for every frame (each redraw is ~100 Python
+    calls into Qt, slow while the workers hold the GIL: issue 10)."""
+    v = max(float(v), 1e-3)
+    exp = 10.0 ** np.floor(np.log10(v))
+    for m in (1.0, 2.0, 5.0, 10.0):
+        if v <= m * exp * (1 + 1e-9):
+            return float(m * exp)
+    return float(10 * exp)
+
+
+#: The image plots' view follows the ROI when it moved by more than this, px.
+ROI_SLACK_PX = 12
+
+
 def surface_heights(crop: np.ndarray, roi_width: int) -> np.ndarray:
     """3D heights of a (2, h, w) displacement crop, in scene units where the ROI's width is
     2: the displacement in px on the same scale as x and y, times :data:`Z_EXAGGERATION`
@@ -58,6 +76,8 @@ class SurfacePlots(QWidget):
         self._apply_timer = QTimer(self, singleShot=True, interval=0)
         self._apply_timer.timeout.connect(self._apply)
         self._applied_at = -1e9
+        self._levels = None  # each colour scale's bound now shown (nice_level)
+        self._view_roi = None  # the ROI the image plots' view was set for
         layout = QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
         self.tabs = QTabWidget()
@@ -87,6 +107,7 @@ class SurfacePlots(QWidget):
         self.section.addLegend(offset=(5, 5))
         self.section.setLabel("bottom", "x (px)")
         self.section.getAxis("left").enableAutoSIPrefix(False)
+        self.section.enableAutoRange(x=False, y=False)  # set from the field's level
         self.curve_dx = self.section.plot(pen=pg.mkPen("#ef5350", width=1.5), name="dx")
         self.curve_dy = self.section.plot(pen=pg.mkPen("#42a5f5", width=1.5), name="dy")
         self.graphics.scene().sigMouseMoved.connect(self._on_mouse)
@@ -171,6 +192,7 @@ class SurfacePlots(QWidget):
     def _show(self, field: np.ndarray | None, roi=None) -> None:
         self.field = field
         if field is None:
+            self._levels = self._view_roi = None
             for image in self.images:
                 image.clear()
             self.curve_dx.setData([], [])
@@ -180,16 +202,25 @@ class SurfacePlots(QWidget):
         x0, y0, x1, y1 = roi if roi is not None else (0, 0, w, h)
         if not self.user_cursor or not (y0 <= self.cursor[1] < y1):
             self.cursor = ((x0 + x1) // 2, (y0 + y1) // 2)  # the face's centre row
-        for image, bar, comp in zip(self.images, self.bars, field, strict=True):
-            # Only the ROI can be non-zero: show it where it sits in the frame.
-            crop = comp[y0:y1, x0:x1]
-            v = float(np.max(np.abs(crop))) if crop.size else 0.0
-            v = v or 1e-3
-            image.setImage(crop, autoLevels=False, levels=(-v, v))
+        # Only the ROI can be non-zero: show it where it sits in the frame.
+        crops = [comp[y0:y1, x0:x1] for comp in field]
+        levels = list(self._levels) if self._levels else [None, None]
+        for k, (image, bar, crop) in enumerate(zip(self.images, self.bars, crops, strict=True)):
+            level = nice_level(float(np.max(np.abs(crop))) if crop.size else 0.0)
+            if levels[k] is None or not (0.2 * levels[k] < level <= levels[k]):
+                levels[k] = level
+                bar.setLevels((-level, level))
+            image.setImage(crop, autoLevels=False, levels=(-levels[k], levels[k]))
             image.setRect(x0, y0, x1 - x0, y1 - y0)
-            bar.setLevels((-v, v))
-        for plot, _ in self.plots:
-            plot.vb.setRange(xRange=(x0, x1), yRange=(y0, y1), padding=0.05)
+        if levels != self._levels:
+            self._levels = list(levels)
+            top = max(levels)
+            self.section.setRange(xRange=(0, w), yRange=(-top, top), padding=0.05)
+        old, new = self._view_roi, (x0, y0, x1, y1)
+        if old is None or np.max(np.abs(np.subtract(old, new))) > ROI_SLACK_PX:
+            self._view_roi = new
+            for plot, _ in self.plots:
+                plot.vb.setRange(xRange=(x0, x1), yRange=(y0, y1), padding=0.05)
         if self.gl_view is not None:
             self._set_gl(field[:, y0:y1, x0:x1])
         self._update_section()
@@ -242,7 +273,9 @@ class SurfacePlots(QWidget):
         y = int(np.clip(self.cursor[1], 0, h - 1))
         for _, line in self.plots:
             line.setValue(y)
-        self.section.setTitle(f"cross-section at row {y}")
+        title = f"cross-section at row {y}"
+        if self.section.titleLabel.text != title:  # a new title lays the plots out again
+            self.section.setTitle(title)
         x = np.arange(self.field.shape[2])
         self.curve_dx.setData(x, self.field[0, y])
         self.curve_dy.setData(x, self.field[1, y])

@@ -44,6 +44,7 @@ class Timeline(QWidget):
         self._key_drag: tuple[int, int] | None = None  # (key frame, frame it is dragged to)
         self.margins = (0.0, 0.0)  # px left and right of the frames (the curves' axis)
         self.thumbnails: dict[int, QPixmap] = {}
+        self._strip, self._strip_key = None, None  # the thumbnails drawn as one pixmap
         self.jitter_frames = np.zeros(0, int)
         self.cache_source = None  # callable(n) -> (n,) bool of rendered frames
         self.setMinimumHeight(RULER_H + THUMB_H + CACHE_H + MARK_H + 4)
@@ -66,6 +67,7 @@ class Timeline(QWidget):
 
     def _on_clip(self) -> None:
         self.thumbnails.clear()
+        self._strip_key = None
         self.jitter_frames = np.zeros(0, int)
         self.update()
 
@@ -75,6 +77,7 @@ class Timeline(QWidget):
         h, w = thumb.shape[:2]
         image = QImage(thumb.data, w, h, 3 * w, QImage.Format.Format_BGR888).copy()
         self.thumbnails[t] = QPixmap.fromImage(image)
+        self._strip_key = None
         self.update()
 
     def set_cache_source(self, source) -> None:
@@ -201,11 +204,17 @@ class Timeline(QWidget):
             x0, x1 = self._x(a - 0.5), self._x(b - 0.5)
             painter.fillRect(QRectF(x0, y_marks - 2, x1 - x0, 2), QColor("#66bb6a"))
         cell = max(w / n, 2.0)
+        x0, span = self._span()
         for name, frames in self.mark_sets().items():
+            if not len(frames):
+                continue
             painter.setBrush(MARK_COLOURS[name])
             row = list(MARK_COLOURS).index(name)
-            for t in frames:
-                painter.drawRect(QRectF(self._x(t) - cell / 2, y_marks + row * 2, cell, 2.5))
+            # One call for all of a kind's marks (a call per frame was hundreds of calls
+            # into Qt, each waiting for the GIL while the workers run: issue 10).
+            xs = x0 + (np.asarray(frames, float) + 0.5) * span / n - cell / 2
+            y = y_marks + row * 2
+            painter.drawRects([QRectF(x, y, cell, 2.5) for x in xs.tolist()])
         self._paint_keys(painter)
         # Playhead.
         x = self._x(p.current_frame)
@@ -245,22 +254,33 @@ class Timeline(QWidget):
     def _paint_thumbnails(self, painter: QPainter, w: int, n: int) -> None:
         if not self.thumbnails:
             return
+        x0, span = self._span()
+        key = (len(self.thumbnails), x0, span, n, self.devicePixelRatioF())
+        if self._strip_key != key:  # drawn again only when it changed, not at each repaint
+            self._strip_key, self._strip = key, self._thumbnail_strip(x0, span)
+        painter.drawPixmap(QPointF(x0, RULER_H), self._strip)
+
+    def _thumbnail_strip(self, x0: float, span: float) -> QPixmap:
+        """The thumbnails laid out over ``span`` px, THUMB_H high, as one pixmap."""
+        ratio = self.devicePixelRatioF()
+        strip = QPixmap(max(1, int(np.ceil(span * ratio))), int(np.ceil(THUMB_H * ratio)))
+        strip.setDevicePixelRatio(ratio)
+        strip.fill(QColor("#2b2d30"))
         keys = np.array(sorted(self.thumbnails))
         any_thumb = self.thumbnails[int(keys[0])]
         tw = THUMB_H * any_thumb.width() / max(any_thumb.height(), 1)
-        x0, span = self._span()
-        painter.save()
-        painter.setClipRect(QRectF(x0, RULER_H, span, THUMB_H))
+        painter = QPainter(strip)
         for i in range(int(np.ceil(span / tw))):
             # The thumbnail nearest the slot's centre frame (they arrive as analysis runs).
             t = self.frame_at(x0 + (i + 0.5) * tw)
             k = int(keys[np.argmin(np.abs(keys - t))])
             painter.drawPixmap(
-                QRectF(x0 + i * tw, RULER_H, tw, THUMB_H),
+                QRectF(i * tw, 0, tw, THUMB_H),
                 self.thumbnails[k],
                 QRectF(self.thumbnails[k].rect()),
             )
-        painter.restore()
+        painter.end()
+        return strip
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:

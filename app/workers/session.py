@@ -27,6 +27,10 @@ from app.workers.track import TrackInfo
 SCRUB_GAP_S = 0.25
 #: After a request the curves' analysis waits this long for the user to stop.
 INTERACTIVE_S = 0.5
+#: The landmark analysis' messages reach the model at most this often, s: each chunk
+#: (5 frames) repainted the timeline, curves, overlays and progress bar, and while the
+#: workers hold the GIL each repaint's Python calls wait for it (issue 10: GUI stalls).
+ANALYSIS_APPLY_S = 0.25
 
 
 def _settings(spec) -> tuple:
@@ -121,6 +125,10 @@ class Session(BackgroundWork, QObject):
         p.landmarks_changed.connect(self._on_landmarks)
         self._warp_timer = QTimer(self, singleShot=True, interval=700)
         self._warp_timer.timeout.connect(self.start_warp_analysis)
+        self._analysis_items: list = []  # messages of the analysis not yet applied
+        self._analysis_applied_at = -1e9
+        self._analysis_timer = QTimer(self, singleShot=True)
+        self._analysis_timer.timeout.connect(self._apply_analysis)
 
     # ---- clips -------------------------------------------------------------------------
     def open(self, path: str, analyse: bool = True, then=None) -> None:
@@ -231,6 +239,7 @@ class Session(BackgroundWork, QObject):
                 worker.quit()
                 wait_for(worker)
                 setattr(self, name, None)
+        self._drop_analysis_items()
         self.preview.stop()
 
     @property
@@ -248,6 +257,7 @@ class Session(BackgroundWork, QObject):
             old.finished.disconnect()
             old.quit()
             wait_for(old)
+        self._drop_analysis_items()
         self.project.cuts.clear()  # found again by this run
         self.analysis_worker = start_generator(
             analysis.landmark_analysis,
@@ -260,21 +270,57 @@ class Session(BackgroundWork, QObject):
         )
 
     def _on_analysis(self, item) -> None:
-        kind = item[0]
-        if kind == "points":
-            _, start, pts, conf, faces, point_conf, cuts = item
-            self.project.faces[start : start + len(faces)] = faces
-            self.project.cuts.update(cuts)
-            self.project.set_detected(start, pts, conf, point_confidence=point_conf)
-        elif kind == "thumb":
-            self.thumbnail = item[1:]
-            self.thumbnail_ready.emit(*item[1:])
-        elif kind == "progress":
-            self.analysis_progress.emit(item[1], item[2])
+        """Keep the analysis' message; they are applied together, at most every
+        :data:`ANALYSIS_APPLY_S` (the first at once)."""
+        self._analysis_items.append(item)
+        if not self._analysis_timer.isActive():
+            wait = self._analysis_applied_at + ANALYSIS_APPLY_S - time.perf_counter()
+            self._analysis_timer.start(max(0, int(1e3 * wait)))
+
+    def _drop_analysis_items(self) -> None:
+        self._analysis_timer.stop()
+        self._analysis_items = []
+
+    def _apply_analysis(self) -> None:
+        self._analysis_timer.stop()
+        items, self._analysis_items = self._analysis_items, []
+        if not items:
+            return
+        self._analysis_applied_at = time.perf_counter()
+        progress, run = None, []  # run: consecutive "points" chunks, applied as one
+        for item in items + [("end",)]:
+            kind = item[0]
+            if kind == "thumb":
+                self.thumbnail = item[1:]
+                self.thumbnail_ready.emit(*item[1:])
+            elif kind == "progress":
+                progress = item[1:]
+            elif kind == "points" and (not run or item[1] == run[-1][1] + len(run[-1][2])):
+                run.append(item)
+            elif run:  # the end, or a chunk that does not follow the run
+                self._apply_points(run)
+                run = [item] if kind == "points" else []
+        if progress is not None:
+            self.analysis_progress.emit(*progress)
+
+    def _apply_points(self, chunks: list) -> None:
+        """Store consecutive "points" messages in the project as one change."""
+        p, start = self.project, chunks[0][1]
+        faces = [f for chunk in chunks for f in chunk[4]]
+        p.faces[start : start + len(faces)] = faces
+        for chunk in chunks:
+            p.cuts.update(chunk[6])
+        p.set_detected(
+            start,
+            np.concatenate([chunk[2] for chunk in chunks]),
+            np.concatenate([chunk[3] for chunk in chunks]),
+            point_confidence=np.concatenate([chunk[5] for chunk in chunks]),
+        )
 
     thumbnail_ready = Signal(int, object)
 
     def _analysis_finished(self) -> None:
+        self._apply_analysis()  # the last chunks, now
         self.analysis_worker = None
         self.analysis_done.emit()
         self.request()  # the mode saw a partial clip so far (e.g. its neutral frame)
