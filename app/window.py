@@ -27,6 +27,7 @@ from app.panels.retiming import RetimingPanel
 from app.panels.solver import SolverPanel, ViewPanel
 from app.project import files, undo
 from app.views.curves import ClipCurves
+from app.views.status_bar import StatusBar
 from app.views.surfaces import SurfacePlots
 from app.views.timeline import Timeline
 from app.views.viewer import FrameViewer
@@ -178,14 +179,16 @@ class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, Fa
         self.timeline_dock = self._dock("Timeline", bottom, Qt.DockWidgetArea.BottomDockWidgetArea)
 
     def _status_bar(self) -> None:
+        self.setStatusBar(StatusBar())
         bar = self.statusBar()
+        self.status_message = bar.message_label  # messages: a label of their own
         self.frame_label = QLabel("no clip")
         self.fps_label = QLabel("")
         self.progress = QProgressBar()
         self.progress.setMaximumWidth(220)
         self.progress.setFormat("landmarks %p%")
         self.progress.hide()
-        bar.addWidget(self.frame_label)
+        bar.insertWidget(0, self.frame_label)  # left of the messages
         bar.addPermanentWidget(self.fps_label)
         bar.addPermanentWidget(self.progress)
 
