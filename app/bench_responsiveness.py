@@ -112,6 +112,61 @@ def _slider_moves(app, s, slider, values) -> tuple[list[float], list[float]]:
     return first, full
 
 
+def make_720p_long(path: str) -> None:
+    """A 720p clip of one 225-frame shot (the sample forwards, backwards, forwards), so
+    that its landmark analysis lasts long enough to play it meanwhile."""
+    import cv2
+
+    from tssw.video import VideoWriter, open_video
+
+    with open_video(SAMPLE) as reader:
+        frames = [f for _, f in reader.frames()]
+        fps = reader.info.fps
+    writer = VideoWriter(path, 1280, 720, fps)
+    canvas = np.zeros((720, 1280, 3), np.uint8)
+    for frame in frames + frames[::-1] + frames:
+        canvas[:, 190:1090] = cv2.resize(frame, (900, 720), interpolation=cv2.INTER_CUBIC)
+        writer.write(canvas)
+    writer.close()
+
+
+def provisional_playback_figures(app, folder: str) -> dict:
+    """Play a 720p clip while its landmarks are still being analysed: frames shown a
+    second (each with its provisional preview, edited) and the share shown edited."""
+    from app.window import MainWindow
+
+    clip = os.path.join(folder, "long_720p.mp4")
+    make_720p_long(clip)
+    win = MainWindow(quiet=True, allow_gl=False)
+    win.resize(1500, 950)
+    win.show()
+    wait(app, lambda: False, 0.5)
+    s, p = win.session, win.project
+    win.open_path(clip)
+    wait(app, lambda: p.info is not None and p.analysed[:70].all(), 300)
+    p.set_frame(5)
+    wait(app, lambda: s.result is not None and s.result.t == 5, 30)
+    dog = Watchdog()
+    dog.start()
+    t0 = time.perf_counter()
+    win.toggle_play()
+    wait(app, lambda: False, 2.0)  # the playhead stays behind the analysis (~frame 55)
+    elapsed = time.perf_counter() - t0
+    shown, edited = win.playback.shown, win.playback.edited_fraction
+    win.toggle_play()
+    # only frames already analysed were played (else those past it show unedited)
+    still_analysing = s.analysis_worker is not None and p.analysed[: p.current_frame + 1].all()
+    dog.timer.stop()
+    win.close()
+    return {
+        "provisional_playback_fps": shown / elapsed,
+        "provisional_playback_target_fps": float(p.info.fps) if p.info else float("nan"),
+        "provisional_playback_edited_fraction": edited,
+        "provisional_playback_still_analysing": still_analysing,
+        "longest_gui_stall_during_provisional_playback_ms": 1e3 * dog.worst,
+    }
+
+
 def long_gop_figures(app, folder: str, fallback_720p: str, quick: bool) -> dict:
     """Open a long-GOP 720p clip in a fresh window and measure scrub, playback, export."""
     from app.window import MainWindow
@@ -349,6 +404,13 @@ def main(argv=None) -> int:
     print(f"  window-size sweep        {sweep_worst:7d} viewer resizes at worst over "
           f"{sweep_sizes} sizes (target <= 3)")  # fmt: skip
     print(f"  closing the window       {close_ms:7.1f} ms (stops the workers)")
+    g = provisional_playback_figures(app, folder)
+    figures.update(g)
+    print(f"  playing while analysing  {g['provisional_playback_fps']:7.1f} fps of "
+          f"{g['provisional_playback_target_fps']:.0f} (provisional previews, "
+          f"{100 * g['provisional_playback_edited_fraction']:.0f}% edited; "
+          f"{'analysis still running' if g['provisional_playback_still_analysing'] else 'PLAYHEAD PASSED THE ANALYSIS or it ended'}; "
+          f"longest GUI stall {g['longest_gui_stall_during_provisional_playback_ms']:.1f} ms)")  # fmt: skip
     if args.no_long_gop:
         return 0
     g = long_gop_figures(app, folder, clip, args.quick)

@@ -238,6 +238,11 @@ class PreviewComputer:
             except (TsswError, ValueError, OSError):
                 return [0]  # the preview stage reports it
             guard = _coherent_guard(mode)
+            if guard is not None and spec.provisional:
+                # A provisional frame (said so in the status line) is replaced by the
+                # export's frame once the analysis ends: the frame's own limit is enough.
+                # The coherent one checks ~25 frames around, 7.5 fps of playback at most.
+                return [FAST_GUARD]
             if guard is not None and request.t not in getattr(guard, "scales", {}):
                 return [FAST_GUARD, 0]
             return [0]
