@@ -19,7 +19,8 @@ from tssw.landmarks.face_box import clean_box
 
 
 class FaceBoxActions:
-    """Needs ``self.project``, ``self.session``, ``self.viewer`` and the status bar."""
+    """Needs ``self.project``, ``self.session``, ``self.viewer``, ``self.edit_panel`` and the
+    status bar."""
 
     def _wire_face_box(self) -> None:
         self.box_worker = None
@@ -91,6 +92,7 @@ class FaceBoxActions:
         if p.info is None or t >= p.frame_count:
             return
         before = p.landmark_edits.get(t)
+        self.edit_panel.set_box_fit(t, fit.points, fit.confidence)
         command = undo.DragEdit(p, t, "landmarks", before, fit.points, f"Face box (frame {t})")
         self.session.undo.push(command)
         self._box_forced = False

@@ -77,6 +77,12 @@ def test_a_drawn_box_seeds_the_tracker(qtbot, window, tmp_path):  # noqa: F811
     centre = pts.mean(axis=0)
     assert x0 < centre[0] < x1 and y0 < centre[1] < y1, centre
     assert not win.viewer.box.active  # the frame has its face now
+    # The frame's line gives the box fit's confidence, not the (missed) detection's 0.00.
+    conf = win.edit_panel.box_fits[t][1]
+    assert 0.0 < conf <= 1.0
+    info = win.edit_panel.info.text()
+    assert f"face box, confidence {conf:.2f}" in info and "0.00" not in info, info
+    assert f"confidence {conf:.2f}" in win.statusBar().currentMessage()
     assert win.actions["undo"].text() == f"&Undo Face box (frame {t})"
     # The tracker follows the face through the next frames (same undo step).
     qtbot.waitUntil(lambda: not win.session.retracker.running, timeout=60_000)
@@ -92,3 +98,7 @@ def test_a_drawn_box_seeds_the_tracker(qtbot, window, tmp_path):  # noqa: F811
     win.actions["undo"].trigger()
     assert t not in p.landmark_edits and np.isnan(p.detected[t + 1 :]).all()
     assert win.viewer.box.active
+    assert "no face found" in win.edit_panel.info.text()
+    # A hand drag on a frame says "manual", not a detection's confidence.
+    p.set_landmark_edit(t, pts + 1.0)
+    assert "confidence: manual" in win.edit_panel.info.text()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 from PySide6.QtCore import Signal
 from PySide6.QtWidgets import QCheckBox, QGridLayout, QLabel, QPushButton, QWidget
 
@@ -19,6 +20,10 @@ class EditingPanel(QWidget):
     def __init__(self, project: Project, parent=None) -> None:
         super().__init__(parent)
         self.project = project
+        # frame -> ((68, 2) points, confidence) of a face-box fit: its landmarks are hand
+        # placed, the detection's confidence (0 on a frame without a face) does not apply.
+        self.box_fits: dict[int, tuple[np.ndarray, float]] = {}
+        project.clip_changed.connect(self.box_fits.clear)
         grid = QGridLayout(self)
         self.edit = QCheckBox("drag landmarks to correct them")
         self.edit.setChecked(True)
@@ -44,20 +49,30 @@ class EditingPanel(QWidget):
         project.edits_changed.connect(self._refresh)
         project.landmarks_changed.connect(lambda *_: self._refresh())
 
+    def set_box_fit(self, t: int, points: np.ndarray, confidence: float) -> None:
+        """Frame ``t``'s landmarks come from a face-box fit of this ``confidence``."""
+        self.box_fits[int(t)] = (np.array(points, float), float(confidence))
+        self._refresh()
+
     def _refresh(self, *_) -> None:
         p = self.project
         if p.frame_count == 0:
             return
         t = p.current_frame
         parts = [f"frame {t}"]
-        if not p.analysed[t]:
+        edit = p.landmark_edits.get(t)
+        if edit is not None:
+            box = self.box_fits.get(t)
+            if box is not None and np.array_equal(box[0], edit, equal_nan=True):
+                parts.append(f"landmarks fitted to a face box, confidence {box[1]:.2f}")
+            else:
+                parts.append("landmarks corrected by hand (confidence: manual)")
+        elif not p.analysed[t]:
             parts.append("landmarks not analysed yet")
         elif t in p.no_face_frames():
             parts.append("no face found")
         else:
             parts.append(f"confidence {p.confidence[t]:.2f}")
-        if t in p.landmark_edits:
-            parts.append("landmarks corrected by hand")
         if t in p.forehead_edits:
             parts.append("forehead placed by hand")
         self.info.setText(" · ".join(parts))
