@@ -94,3 +94,32 @@ def test_3d_heights_are_to_scale_and_the_section_starts_on_the_face(qtbot):
     x, y = plots.curve_dx.getData()
     assert np.isclose(np.max(y), 3.0)
     assert plots.section.titleLabel.text == "cross-section at row 60"
+
+
+def test_surface_colour_scales_change_only_when_the_field_outgrows_them(qtbot):
+    """Issue 10: each new colour scale or view range redraws an axis (~100 Python calls
+    into Qt, slow while the workers hold the GIL); the scale is a nice number kept while
+    the field stays within a fifth of it and it, the view kept until the ROI moves."""
+    from app.views.surfaces import ROI_SLACK_PX, SurfacePlots, nice_level
+
+    assert [nice_level(v) for v in (0.0, 0.07, 0.1, 0.11, 0.3, 1.7, 4.2, 7.0)] == [
+        0.001, 0.1, 0.1, 0.2, 0.5, 2.0, 5.0, 10.0,
+    ]  # fmt: skip
+    plots = SurfacePlots(allow_gl=False)
+    qtbot.addWidget(plots)
+    field = np.zeros((2, 120, 160), np.float32)
+    field[0, 60, 40:120] = np.linspace(0, 1.7, 80)
+    field[1, 50, 40:120] = -0.3
+    plots._show(field, (40, 30, 120, 90))
+    assert [b.levels() for b in plots.bars] == [(-2.0, 2.0), (-0.5, 0.5)]
+    view = plots.plots[0][0].vb.viewRange()
+    plots._show(field * 0.9, (40 + ROI_SLACK_PX, 30, 120, 90))  # a little smaller, moved
+    assert [b.levels() for b in plots.bars] == [(-2.0, 2.0), (-0.5, 0.5)]
+    assert plots.plots[0][0].vb.viewRange() == view
+    assert plots.images[0].levels is not None and tuple(plots.images[0].levels) == (-2.0, 2.0)
+    plots._show(field * 3.0, (40 + ROI_SLACK_PX + 1, 30, 120, 90))  # outgrown, moved further
+    assert [b.levels() for b in plots.bars] == [(-10.0, 10.0), (-1.0, 1.0)]
+    assert plots.plots[0][0].vb.viewRange() != view
+    plots._show(field * 0.1, (40, 30, 120, 90))  # far smaller: a finer scale again
+    assert [b.levels() for b in plots.bars] == [(-0.2, 0.2), (-0.05, 0.05)]
+    assert np.allclose(plots.section.vb.viewRange()[1], np.array([-0.2, 0.2]) * 1.1, atol=0.01)
