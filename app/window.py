@@ -4,7 +4,6 @@ actions to the session and the undo stack. Views and panels own their own logic.
 from __future__ import annotations
 
 import os
-import sys
 
 import numpy as np
 from PySide6.QtCore import QByteArray, Qt, QTimer
@@ -52,18 +51,8 @@ __all__ = ["DEFAULT_SIZE", "IMAGE_EXT", "VIDEO_EXT", "MainWindow"]
 _GUI_THREAD_GC = None
 
 
-#: The GIL's switch interval while an editor window exists, s (Python's default: 5 ms).
-#: A repaint re-enters Python hundreds of times (pyqtgraph items, overlays); each time the
-#: GUI thread waits up to the switch interval for a worker (analysis, preview, decode)
-#: to let go of the GIL, which tripled a repaint's 35 ms of work while a clip was being
-#: analysed (issue 10). 1 ms keeps those waits short; the workers lose little.
-GIL_SWITCH_INTERVAL_S = 0.001
-
-
 def _collect_garbage_on_the_gui_thread() -> None:
     global _GUI_THREAD_GC
-    if sys.getswitchinterval() > GIL_SWITCH_INTERVAL_S:
-        sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
     if _GUI_THREAD_GC is None:
         from pyqtgraph.util.garbage_collector import GarbageCollector
 
