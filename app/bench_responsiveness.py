@@ -10,10 +10,16 @@ writer), opened in the real window, analysed, then:
   the frame alone) and the exact one (the export's frame) reach the GUI thread; then alpha,
   which only the TSSW methods use;
 - scrub latency: random frames are requested, the time until each is shown;
-- the longest GUI-thread stall, from a 5 ms QTimer watchdog running throughout;
+- the longest GUI-thread stall, from a 5 ms QTimer watchdog running throughout (the
+  window's first paint, before anything is opened, is reported on its own; "with the
+  editor's own threads busy" counts only gaps during which this process kept a core at
+  least half busy, the others being the OS running other processes);
 - window-size sweep: the window is resized in 25 px steps (widths 900-1900, heights
   600-1050) and the viewer's resize events are counted per size (a fit that toggles its own
   scrollbars shows as thousands; target: at most 3 per size).
+
+Then a 225-frame 720p clip is played while its landmarks are still being analysed: frames
+shown a second (each with its provisional preview), share shown edited, longest stall.
 
 Then a long-GOP 720p clip (a keyframe every 250 frames, made with PyAV from the shared
 ``liveportrait/s18.mp4``, or from the upscaled sample when that is absent) is opened:

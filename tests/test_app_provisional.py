@@ -22,12 +22,13 @@ from tests.app_fixtures import (  # noqa: E402, F401
 
 
 def _long_clip(path) -> str:
-    """The sample forwards, backwards and forwards again: 225 frames of one shot, so the
-    analysis runs long enough to be watched."""
+    """The sample forwards and backwards, three times: 450 frames of one shot, so the
+    analysis (in its own process, ~100 frames a second here) runs long enough to be
+    watched."""
     from tssw.video import VideoWriter
 
     s = list(sample_frames())
-    frames = s + s[::-1] + s
+    frames = (s + s[::-1]) * 3
     writer = VideoWriter(str(path), s[0].shape[1], s[0].shape[0], 25, crf=12)
     for f in frames:
         writer.write(f)

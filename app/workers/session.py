@@ -2,7 +2,9 @@
 
 It opens clips, starts the landmark and warp analyses, turns every model change into a
 preview request (newest wins) and routes results back to the views. No engine work runs
-here: it all happens in :mod:`app.workers.engine` / :mod:`app.workers.analysis` on worker threads.
+here: it all happens in :mod:`app.workers.engine` / :mod:`app.workers.analysis` on worker
+threads, and the landmark analysis in a child process (:mod:`app.workers.analysis_process`),
+whose messages reach the model at most every :data:`ANALYSIS_APPLY_S`.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from PySide6.QtCore import QObject, QThreadPool, QTimer, Signal
 from PySide6.QtGui import QUndoStack
 
 from app.project.model import Project
-from app.workers import analysis, detector
+from app.workers import analysis, analysis_process, detector
 from app.workers.engine import FrameRequest, PreviewSpec, mode_kwargs, snapshot_points
 from app.workers.render import RenderService
 from app.workers.retrack import Retracker
@@ -69,6 +71,10 @@ class Session(BackgroundWork, QObject):
         # dlib's predictor load holds the GIL ~0.5 s on any thread: done once per process
         # here, before the window shows, instead of freezing the GUI at each analysis.
         detector.preload()
+        # The landmark analysis runs in a child process (it held the GIL the GUI thread
+        # needs): started now, it loads dlib while the window shows.
+        analysis_process.start()
+        self._analysis_job = None
         pool = QThreadPool.globalInstance()
         # The frame and preview workers hold two pool threads for the session's life;
         # analyses, opening and exports need their own, whatever the core count.
@@ -233,6 +239,8 @@ class Session(BackgroundWork, QObject):
         self.render.stop_rendering()
         self.retracker.stop()
         self._proxy_cancel.set()
+        if self._analysis_job is not None:
+            self._analysis_job.cancel()
         for name in ("analysis_worker", "warp_worker", "source_worker", "proxy_worker"):
             worker = getattr(self, name)
             if worker is not None:
@@ -255,15 +263,16 @@ class Session(BackgroundWork, QObject):
             old, self.analysis_worker = self.analysis_worker, None
             old.yielded.disconnect()
             old.finished.disconnect()
+            self._analysis_job.cancel()
             old.quit()
             wait_for(old)
         self._drop_analysis_items()
         self.project.cuts.clear()  # found again by this run
+        self._analysis_job = job = analysis_process.AnalysisJob(
+            info.path, None, self.project.face_track
+        )
         self.analysis_worker = start_generator(
-            analysis.landmark_analysis,
-            info.path,
-            None,
-            self.project.face_track,
+            job.messages,
             on_yield=self._on_analysis,
             on_error=lambda exc: self.message.emit("Landmark analysis failed", str(exc)),
             on_done=self._analysis_finished,

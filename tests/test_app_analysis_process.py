@@ -1,0 +1,47 @@
+"""The landmark analysis runs in a child process (issue 10: on a worker thread it held the
+GIL the GUI thread and the provisional previews need): the same messages as in the
+editor's process, a cancel stops it at its next frame and the next analysis runs, an
+error reaches the editor as one line and the child serves on."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from tests.video_clips import SAMPLE
+
+
+def _points(items) -> np.ndarray:
+    chunks = [item for item in items if item[0] == "points"]
+    return np.concatenate([c[2] for c in chunks])
+
+
+def test_analysis_process_matches_cancels_and_reports_errors(tmp_path):
+    from app.workers import analysis, analysis_process
+    from tssw.errors import TsswError
+
+    items = list(analysis_process.AnalysisJob(str(SAMPLE)).messages())
+    want = list(analysis.landmark_analysis(str(SAMPLE)))
+    assert [i[0] for i in items] == [i[0] for i in want]
+    assert np.array_equal(_points(items), _points(want), equal_nan=True)
+    assert [i[1] for i in items if i[0] == "thumb"] == [i[1] for i in want if i[0] == "thumb"]
+
+    job = analysis_process.AnalysisJob(str(SAMPLE))
+    messages = job.messages()
+    assert next(messages)[0] in ("thumb", "points")
+    t0 = time.perf_counter()
+    job.cancel()
+    rest = list(messages)
+    assert time.perf_counter() - t0 < 1.0 and len(rest) < len(items) // 2
+    # the next analysis runs in full after the cancelled one
+    again = list(analysis_process.AnalysisJob(str(SAMPLE)).messages())
+    assert np.array_equal(_points(again), _points(want), equal_nan=True)
+
+    bad = tmp_path / "bad.mp4"
+    bad.write_bytes(b"not a video at all")
+    with pytest.raises(TsswError) as err:
+        list(analysis_process.AnalysisJob(str(bad)).messages())
+    assert "\n" not in str(err.value)
+    assert analysis_process._get().alive()
