@@ -126,7 +126,7 @@ class _Server:
 
 
 def start() -> None:
-    """Start the child now (it loads dlib's models, ~1 s, while the window shows)."""
+    """Start the child now (it loads dlib's models, ~1 s); a no-op when it runs."""
     _get()
 
 

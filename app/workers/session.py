@@ -72,8 +72,10 @@ class Session(BackgroundWork, QObject):
         # here, before the window shows, instead of freezing the GUI at each analysis.
         detector.preload()
         # The landmark analysis runs in a child process (it held the GIL the GUI thread
-        # needs): started now, it loads dlib while the window shows.
-        analysis_process.start()
+        # needs), started a second from now: after the window's first paint (they shared
+        # the cores), loaded (dlib) by the time a clip is open. An analysis asked for
+        # earlier starts it at once.
+        QTimer.singleShot(1000, self, analysis_process.start)
         self._analysis_job = None
         pool = QThreadPool.globalInstance()
         # The frame and preview workers hold two pool threads for the session's life;
