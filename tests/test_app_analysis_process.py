@@ -45,3 +45,17 @@ def test_analysis_process_matches_cancels_and_reports_errors(tmp_path):
         list(analysis_process.AnalysisJob(str(bad)).messages())
     assert "\n" not in str(err.value)
     assert analysis_process._get().alive()
+
+
+def test_a_dead_analysis_process_is_an_error_and_the_next_one_starts():
+    from app.workers import analysis_process
+    from tssw.errors import TsswError
+
+    job = analysis_process.AnalysisJob(str(SAMPLE))
+    messages = job.messages()
+    next(messages)
+    analysis_process._get().proc.kill()
+    with pytest.raises(TsswError, match="analysis process stopped"):
+        list(messages)
+    items = list(analysis_process.AnalysisJob(str(SAMPLE)).messages())
+    assert sum(i[0] == "points" for i in items) > 0

@@ -159,6 +159,9 @@ class AnalysisJob:
                 try:
                     item = inbox.get(timeout=0.1)
                 except queue.Empty:
+                    if not server.alive():
+                        code = server.proc.exitcode
+                        raise TsswError(f"the analysis process stopped (exit {code})") from None
                     continue
                 if item[0] == "end":
                     return
