@@ -100,6 +100,7 @@ class PreviewComputer:
         self._track = None
         self._causal = None  # CausalTrack while the clip is being analysed
         self._prov = None  # (settings..., frames analysed) of the mode prepared provisionally
+        self._per_frame_warpers: dict = {}  # (method, alpha, beta, level) -> Warper
         # Measured costs (ms) of one warm-up step and of the final step, for plan().
         self._step_ms = np.nan
         self._final_ms = np.nan
@@ -175,7 +176,22 @@ class PreviewComputer:
         return self._track
 
     def _new_warper(self, spec: PreviewSpec, method: str):
-        return new_warper(spec, (self.info.height, self.info.width), self.level, method)
+        """A warper in its initial state. A per-frame method's is reused (reset) across
+        previews: a new one rebuilt its lattice's dense bases (~5 ms at 720p) for each
+        slider value; reset leaves nothing of the last frame (its outputs are new arrays)."""
+        from tssw.pipeline import method_spec
+
+        if method_spec(method)[1] == "tssw":
+            return new_warper(spec, (self.info.height, self.info.width), self.level, method)
+        key = (method, spec.alpha, spec.beta, self.level)
+        cached = self._per_frame_warpers.get(key)
+        if cached is None:
+            cached = new_warper(spec, (self.info.height, self.info.width), self.level, method)
+            if len(self._per_frame_warpers) >= 2:  # the method's and MBA's for comparison
+                self._per_frame_warpers.clear()
+            self._per_frame_warpers[key] = cached
+        cached.reset()
+        return cached
 
     def _step(self, mode, clip, warper, t: int, frame: np.ndarray | None, final: bool):
         """One pipeline step on frame ``t``; returns (edited, field, Q, P) when ``final``.
