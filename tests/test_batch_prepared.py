@@ -11,7 +11,7 @@ from tests._render_data import SAMPLE
 from tssw import batch_prepared
 from tssw.pipeline import clip_landmarks, prepare_clip, render, render_prepared
 from tssw.video import open_video
-from tssw.video.probe import _INDEX_CACHE, build_index, file_identity
+from tssw.video.probe import build_index, cached_index, forget_index, seed_index
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -45,11 +45,12 @@ def test_a_chunk_renders_its_range_as_the_whole_render_does(tmp_path):
     clip_landmarks(SAMPLE)  # both from the cache (a fresh track is not rounded as stored)
     one = render(SAMPLE, tmp_path / "one.mp4", "expression", {"c": 1.4}, frame_range="30:60")
     path, report = _prepared(SAMPLE, tmp_path)
-    key = file_identity(str(SAMPLE))
     indexed = build_index(str(SAMPLE))
-    _INDEX_CACHE.pop(key)
+    forget_index(str(SAMPLE))
+    assert cached_index(str(SAMPLE)) is None
     clip, track, found = batch_prepared.load(path, SAMPLE)
-    seeded = _INDEX_CACHE[key]  # the chunk does not decode the whole stream again
+    seeded = cached_index(str(SAMPLE))  # the chunk does not decode the whole stream again
+    assert seeded is not indexed and build_index(str(SAMPLE)) is seeded
     assert np.array_equal(seeded.pts, indexed.pts) and seeded.time_base == indexed.time_base
     assert track == report and found.dtype == bool and len(found) == clip.n_frames
     two = render_prepared(SAMPLE, tmp_path / "two.mp4", "expression", {"c": 1.4}, clip=clip,
@@ -81,8 +82,12 @@ def test_a_changed_file_is_indexed_again_and_a_foreign_track_refused(tmp_path):
     path, _ = _prepared(video, tmp_path)
     st = os.stat(video)
     os.utime(video, ns=(st.st_atime_ns, st.st_mtime_ns + 10**9))  # another file now
+    forget_index(str(video))
     clip, track, found = batch_prepared.load(path, video)
-    assert file_identity(str(video)) not in _INDEX_CACHE
+    assert cached_index(str(video)) is None  # the track's index is of the file before
+    ident, index = batch_prepared.known_index(video)  # indexed again, by decoding
+    assert not seed_index(str(SAMPLE), ident, index)  # an index of another file is refused
+    assert seed_index(str(video), ident, index) and cached_index(str(video)) is index
     short = tmp_path / "short.mp4"
     from tests._render_data import sample_frames, write_clip
 

@@ -57,7 +57,7 @@ def save(path, video_path, clip: Clip, report: dict, found: np.ndarray) -> str:
 def load(path, video_path) -> tuple[Clip, dict, np.ndarray]:
     """``(clip, report, found)`` from :func:`save`'s file; seeds ``video_path``'s frame index."""
     # (tssw.video.probe the module: ``tssw.video.probe`` the attribute is the function)
-    from tssw.video.probe import FrameIndex
+    from tssw.video.probe import FrameIndex, seed_index
 
     with np.load(str(path), allow_pickle=False) as z:
         meta = json.loads(bytes(z["meta"]).decode())
@@ -66,27 +66,15 @@ def load(path, video_path) -> tuple[Clip, dict, np.ndarray]:
                     weight=z["weight"] if "weight" in z else None)  # fmt: skip
         found = z["found"]
         index = FrameIndex(z["pts"], z["keyframe"], Fraction(*meta["time_base"]),
-                                 int(meta["rotation"]), bool(meta["seekable"]))  # fmt: skip
-    seed_index(video_path, meta["identity"], index)
+                           int(meta["rotation"]), bool(meta["seekable"]))  # fmt: skip
+    seed_index(str(video_path), meta["identity"], index)
     return clip, meta["report"], found
 
 
 def known_index(video_path) -> tuple:
-    """``(identity, FrameIndex)`` of ``video_path`` for :func:`seed_index` elsewhere."""
+    """``(identity, FrameIndex)`` of ``video_path``, for :func:`tssw.video.probe.seed_index`
+    in another process (the identity as a list: it travels as JSON or pickle)."""
     from tssw.video.probe import build_index, file_identity
 
     ident = file_identity(str(video_path))
     return [ident[0], int(ident[1]), int(ident[2])], build_index(str(video_path))
-
-
-def seed_index(video_path, identity, index) -> bool:
-    """Use ``index`` (made by another process) for ``video_path`` when the file still has
-    ``identity`` (path, size, modification time): no second decode of the whole stream."""
-    from tssw.video.probe import _CACHE_LOCK, _INDEX_CACHE, file_identity
-
-    key = file_identity(str(video_path))
-    if list(key) != list(identity):
-        return False
-    with _CACHE_LOCK:
-        _INDEX_CACHE.setdefault(key, index)
-    return True

@@ -60,9 +60,9 @@ def find_cuts(path, a: int, b: int, cancel=None, index=None) -> list[int]:
     from tssw.video import open_video
 
     if index is not None:
-        from tssw.batch_prepared import seed_index
+        from tssw.video.probe import seed_index
 
-        seed_index(path, *index)
+        seed_index(str(path), *index)
 
     try:
         from tssw.temporal.shots import detect_cuts

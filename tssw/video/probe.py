@@ -5,7 +5,9 @@ cut short claim frames they no longer hold. The index is therefore built by runn
 same demux/decode loop that sequential reading uses (:func:`decode_loop`), so index ``i``
 always names the ``i``-th frame sequential decoding yields. Decoding without converting
 pixels is cheap (a 720p H.264 clip indexes at several hundred fps) and the result is cached
-per file identity ``(realpath, size, mtime_ns)``.
+per file identity ``(realpath, size, mtime_ns)``: :func:`cached_index` reads that cache,
+:func:`seed_index` fills it with an index another process built (a split render's chunks
+get the parent's), :func:`forget_index` empties it.
 """
 
 from __future__ import annotations
@@ -75,6 +77,41 @@ def file_identity(path: str) -> tuple:
     """Return ``(realpath, size, mtime_ns)``: the cache key of a file's frame index."""
     st = os.stat(path)
     return (os.path.realpath(path), st.st_size, st.st_mtime_ns)
+
+
+def cached_index(path: str) -> FrameIndex | None:
+    """The :class:`FrameIndex` of ``path`` this process already holds, else None.
+
+    None also when the file changed (another size or modification time) since it was indexed.
+    """
+    key = file_identity(path)
+    with _CACHE_LOCK:
+        return _INDEX_CACHE.get(key)
+
+
+def seed_index(path: str, identity, index: FrameIndex) -> bool:
+    """Take ``index``, built by another process, as the frame index of ``path``.
+
+    ``identity`` is the :func:`file_identity` the index was built for (a tuple or list of
+    realpath, size, mtime_ns). When the file no longer has it, nothing is stored and False
+    is returned (the file is indexed again when opened). An index this process already
+    holds is kept. Returns True when ``path`` now has an index from the cache.
+    """
+    key = file_identity(path)
+    if list(key) != list(identity):
+        return False
+    with _CACHE_LOCK:
+        _INDEX_CACHE.setdefault(key, index)
+    return True
+
+
+def forget_index(path: str | None = None) -> None:
+    """Drop the cached frame index of ``path`` (every file's when None)."""
+    with _CACHE_LOCK:
+        if path is None:
+            _INDEX_CACHE.clear()
+        else:
+            _INDEX_CACHE.pop(file_identity(path), None)
 
 
 def check_file(path: str) -> None:
