@@ -293,3 +293,50 @@ def test_sigterm_stops_the_batch_cleanly(clips, tmp_path):
     report = json.loads((out / "batch-report.json").read_text())
     assert report["clips"][0]["status"] == "cancelled"
     assert "0 done" in stdout and "stopping" in stderr
+
+
+_HEAP_PROBE = """
+import resource, sys
+import numpy as np
+from tssw.video.buffers import return_large_buffers
+def faults():
+    return resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+def frames():  # a frame's buffers (under the writer's 1 MiB mmap threshold) made and freed
+    f0 = faults()
+    for _ in range(100):
+        a = np.ones((288, 360), np.float64)
+        b = a * 2.0
+        del a, b
+    return faults() - f0
+return_large_buffers()  # as the video writer does in every render
+frames()
+before = frames()
+from tssw.batch_executors import worker_setup
+worker_setup(1)
+frames()
+print(before, frames())
+"""
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/stat"), reason="glibc/Linux malloc")
+def test_worker_setup_keeps_frame_buffers_in_the_heap_under_dasks_trim_threshold():
+    # Dask's nanny starts workers with MALLOC_TRIM_THRESHOLD_=65536: without worker_setup
+    # every frame's freed buffers were given back and paged in again (220,000 page faults
+    # for 8 GRID clips against 500 in a pool worker). glibc's default (128 KiB, fixed once
+    # the writer pins the mmap threshold) does the same to a process that freed nothing
+    # large before its first render.
+    import subprocess
+    import sys
+
+    import dask
+    import distributed  # noqa: F401  (its config holds the nanny's environment)
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    nanny = dask.config.get("distributed.nanny.pre-spawn-environ", {})
+    env = dict(os.environ, PYTHONPATH=root, MALLOC_TRIM_THRESHOLD_="65536")
+    env.update({k: str(v) for k, v in nanny.items()})
+    out = subprocess.run([sys.executable, "-c", _HEAP_PROBE], env=env, capture_output=True,
+                         text=True, check=True, timeout=60).stdout  # fmt: skip
+    before, after = (int(v) for v in out.split())
+    assert before > 10_000  # 100 frames: two 830 KB buffers paged in each time
+    assert after < before / 20

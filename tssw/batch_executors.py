@@ -11,10 +11,13 @@ cancel reaches running clips through a shared event, so they stop without leavin
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import os
 import queue
 import signal
 import socket
+import sys
 import time
 import uuid
 from collections.abc import Callable
@@ -35,6 +38,35 @@ class _Throttled:
             self.send(done, total)
 
 
+#: Free heap a worker keeps before giving it back to the system (glibc M_TRIM_THRESHOLD).
+#: Dask's nanny starts workers with MALLOC_TRIM_THRESHOLD_=65536, so the heap's top was
+#: trimmed after each frame's buffers were freed and paged in again for the next frame:
+#: 220,000 page faults per 600 frames (8 GRID clips) against 500 in a pool worker, whose
+#: glibc raises the threshold itself. 8 MiB already brought them down to 450 here.
+HEAP_KEEP = 32 << 20
+_M_TRIM_THRESHOLD = -1  # glibc's mallopt parameter
+_SET_UP: list = []
+
+
+def worker_setup(cv_threads: int) -> None:
+    """The same render settings in every worker of either executor: one BLAS thread,
+    ``cv_threads`` OpenCV threads and :data:`HEAP_KEEP` (glibc only; once per process)."""
+    import cv2
+    from threadpoolctl import threadpool_limits
+
+    cv2.setNumThreads(int(cv_threads))
+    if _SET_UP:
+        return
+    _SET_UP.append(True)
+    threadpool_limits(1, user_api="blas")
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+            libc.mallopt(_M_TRIM_THRESHOLD, HEAP_KEEP)
+        except (OSError, AttributeError):  # musl and others have no mallopt
+            pass
+
+
 # ---- local process pool ----------------------------------------------------------------
 _POOL: dict = {}
 
@@ -44,12 +76,7 @@ def _pool_init(events, cancel, cv_threads: int) -> None:
     # a SIGTERM to a worker stops its clip cleanly the same way.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, lambda *_: cancel.set())
-    from threadpoolctl import threadpool_limits
-
-    threadpool_limits(1, user_api="blas")
-    import cv2
-
-    cv2.setNumThreads(cv_threads)
+    worker_setup(cv_threads)
     _POOL.update(events=events, cancel=cancel)
 
 
@@ -202,12 +229,11 @@ class _DaskCancel:
 
 
 def _dask_task(job: Job, overwrite: bool, run_id: str, threads_on_host: dict) -> dict:
-    import cv2
     from distributed import get_worker
 
     worker = get_worker()
     busy = threads_on_host.get(worker.ip) or threads_on_host.get(worker.address) or 1
-    cv2.setNumThreads(max(1, (os.cpu_count() or 1) // busy))
+    worker_setup(max(1, (os.cpu_count() or 1) // busy))
     topic = f"tssw-batch-{run_id}"
     name = f"{worker.address} ({socket.gethostname()})"
     worker.log_event(topic, ("start", job.index, None, None))

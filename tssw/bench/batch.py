@@ -1,14 +1,19 @@
 """Batch speed: 8 shared GRID clips, expression preset, 1 vs 2 workers, process pool vs Dask.
 
-Each executor is started and runs the batch once untimed (workers warm) before it is timed;
-the process pool's settings run first, interleaved run by run, then the Dask LocalCluster's
-(so no idle cluster takes CPU from the pool's runs); the clips' landmarks are
-tracked once beforehand (cached, as a batch rerun finds them) and that time is printed
-apart. A run is the wall time of :func:`tssw.batch.run_batch` over all clips with
-``overwrite``; the table gives the median of ``--repeats`` runs, the speed-up over one
-pool worker, and the Dask LocalCluster against the pool with the same number of workers
-(target: 2 workers >= 1.7x one, Dask within 10% of the pool); each run prints its seconds,
-CPU (the parent's apart) and every clip's seconds in its worker.
+Only one executor is alive at a time: each timed run starts its executor (the pool's
+processes, or a Dask LocalCluster with its client), warms it with one untimed batch of two
+clips per worker, times the batch and closes it, so the start-up and the warm-up are
+excluded for both kinds alike and no idle cluster (its scheduler and nannies in this
+process, its workers' heartbeats) takes CPU from another setting's run. The settings run
+in turn within each repeat (pool and Dask of the same worker count side by side, the order
+reversed every other repeat) so a shared machine's drifting load falls on all of them
+alike. The clips' landmarks are tracked once beforehand (cached, as a batch rerun finds
+them) and that time is printed apart. A run is the wall time of
+:func:`tssw.batch.run_batch` over all clips with ``overwrite``; the table gives the median
+of ``--repeats`` runs, the speed-up over one pool worker, and the Dask LocalCluster against
+the pool with the same number of workers (target: 2 workers >= 1.7x one, Dask within 10%
+of the pool); each run prints its seconds, CPU (the parent's apart), the workers' minor
+page faults and every clip's seconds in its worker.
 """
 
 from __future__ import annotations
@@ -16,7 +21,7 @@ from __future__ import annotations
 import os
 import tempfile
 import time
-from contextlib import ExitStack, contextmanager
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -33,16 +38,24 @@ def add_arguments(parser) -> None:
 
 def cpu_seconds(pids) -> float:
     """User + system CPU seconds so far of processes ``pids`` (all their threads)."""
-    tick = os.sysconf("SC_CLK_TCK")
+    return _stat_sum(pids, (11, 12)) / os.sysconf("SC_CLK_TCK")  # utime, stime
+
+
+def minor_faults(pids) -> int:
+    """Minor page faults so far of processes ``pids``."""
+    return _stat_sum(pids, (7,))  # minflt
+
+
+def _stat_sum(pids, columns) -> int:
     total = 0
     for pid in pids:
         try:
             with open(f"/proc/{pid}/stat") as f:
                 fields = f.read().rsplit(")", 1)[1].split()
-            total += int(fields[11]) + int(fields[12])  # utime, stime
+            total += sum(int(fields[c]) for c in columns)
         except (OSError, IndexError, ValueError):
             pass
-    return total / tick
+    return total
 
 
 def worker_pids(executor) -> list[int]:
@@ -82,19 +95,21 @@ def _executor(kind: str, n: int):
     # The workers' statistical profiler samples every thread each 10 ms: 10-15% more CPU
     # per clip here (4 GRID clips, 2 workers), so a render farm is better without it.
     dask.config.set({"distributed.worker.profile.enabled": False})
+    # dashboard off; the scheduler's small HTTP server (health, metrics) on a free port
     with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster, Client(cluster) as client:  # fmt: skip
+                      dashboard_address=None, scheduler_kwargs={"dashboard_address": ":0"},
+                      ) as cluster, Client(cluster) as client:  # fmt: skip
         client.wait_for_workers(n)
         client.run(warm_up)
         yield DaskExecutor(client)
 
 
-def _timed(s, ex, jobs, tmp, rep, pids, times, cpu, parent, per_clip) -> None:
+def _timed(s, ex, jobs, tmp, rep, pids, times, cpu, parent, per_clip, faults) -> None:
     """One batch on executor ``ex`` (setting ``s``); recorded unless ``rep`` < 0."""
     from tssw.batch import run_batch
 
     t0, c0 = time.perf_counter(), cpu_seconds(pids)
-    p0 = cpu_seconds([os.getpid()])
+    p0, f0 = cpu_seconds([os.getpid()]), minor_faults(pids[:-1])
     report = run_batch(jobs, tmp, ex, overwrite=True)
     bad = [c for c in report["clips"] if c["status"] != "done"]
     if bad:
@@ -104,10 +119,11 @@ def _timed(s, ex, jobs, tmp, rep, pids, times, cpu, parent, per_clip) -> None:
     times[s].append(time.perf_counter() - t0)
     cpu[s].append(cpu_seconds(pids) - c0)
     parent[s].append(cpu_seconds([os.getpid()]) - p0)
+    faults[s].append(minor_faults(pids[:-1]) - f0)
     clip_s = [c["seconds"] for c in report["clips"]]
     per_clip[s].append(clip_s)
     print(f"  run {rep + 1} {s[0]} x{s[1]}: {times[s][-1]:.2f} s, CPU {cpu[s][-1]:.1f} s "
-          f"(parent {parent[s][-1]:.2f} s); per clip " + " ".join(f"{x:.2f}" for x in clip_s)
+          f"(parent {parent[s][-1]:.2f} s), {faults[s][-1]} page faults; per clip " + " ".join(f"{x:.2f}" for x in clip_s)
           + f" s (sum {sum(clip_s):.1f}); load {load()}", flush=True)  # fmt: skip
 
 
@@ -140,24 +156,25 @@ def run(args) -> dict:
     cpu: dict = {s: [] for s in settings}
     parent: dict = {s: [] for s in settings}  # CPU of this process (the batch's parent)
     per_clip: dict = {s: [] for s in settings}  # seconds of each clip in its worker
-    kinds = ["pool"] + ([] if args.no_dask else ["dask"])
+    faults: dict = {s: [] for s in settings}  # minor page faults of the workers
+    order = sorted(settings, key=lambda s: (s[1], s[0] != "pool"))  # pool n, dask n, ...
     with tempfile.TemporaryDirectory(prefix="tssw-bench-batch-") as tmp:
         jobs = plan([str(c) for c in clips], tmp, look)
-        # One kind at a time: an idle LocalCluster (its scheduler in this process, its
-        # workers' heartbeats) took about 1 s of CPU per pool run here, on 2 cores. Within a
-        # kind the worker counts are interleaved run by run, so a shared machine's load
-        # drifts across them alike.
-        for kind in kinds:
-            with ExitStack() as stack:
-                executors = {s: stack.enter_context(_executor(*s))
-                             for s in settings if s[0] == kind}  # fmt: skip
-                pids = {s: worker_pids(ex) for s, ex in executors.items()}
-                for rep in range(-1, args.repeats):  # run -1: untimed warm-up of each
-                    for s, ex in executors.items():
-                        _timed(s, ex, jobs, tmp, rep, pids[s], times, cpu, parent, per_clip)
+        # One executor alive at a time: an idle LocalCluster (its scheduler and nannies in
+        # this process, its workers' heartbeats) took about 1 s of CPU per pool run here
+        # when it was kept beside the pool, and two clusters kept side by side doubled
+        # Dask's own overhead.
+        for rep in range(args.repeats):
+            for s in order if rep % 2 == 0 else order[::-1]:
+                with _executor(*s) as ex:
+                    pids = worker_pids(ex)
+                    warm = jobs[: 2 * s[1]]  # untimed: every worker's first clips
+                    _timed(s, ex, warm, tmp, -1, pids, times, cpu, parent, per_clip, faults)
+                    _timed(s, ex, jobs, tmp, rep, pids, times, cpu, parent, per_clip, faults)
     rows = [{"executor": k, "workers": n, "seconds": t, "median": float(np.median(t)),
              "cpu_median": float(np.median(cpu[(k, n)])),
              "parent_cpu_median": float(np.median(parent[(k, n)])),
+             "page_faults_median": float(np.median(faults[(k, n)])),
              "clip_seconds": per_clip[(k, n)],
              "clip_median": float(np.median(per_clip[(k, n)]))}
             for (k, n), t in times.items()]  # fmt: skip
@@ -166,7 +183,7 @@ def run(args) -> dict:
           f"median of {args.repeats} runs; landmarks tracked once before: {tracking:.1f} s")  # fmt: skip
     print(
         f"{'executor':>10} {'workers':>7} {'median s':>9} {'fps':>7} {'speed-up':>9} "
-        f"{'vs pool':>8} {'CPU s':>7} {'parent':>7} {'clip s':>7}"
+        f"{'vs pool':>8} {'CPU s':>7} {'parent':>7} {'clip s':>7} {'faults':>8}"
     )
     for r in rows:
         pool = next(p["median"] for p in rows if p["executor"] == "pool"
@@ -176,12 +193,19 @@ def run(args) -> dict:
         print(f"{r['executor']:>10} {r['workers']:>7} {r['median']:9.2f} "
               f"{frames / r['median']:7.1f} {r['speedup']:8.2f}x {r['vs_pool']:7.2f}x "
               f"{r['cpu_median']:7.1f} {r['parent_cpu_median']:7.2f} "
-              f"{r['clip_median']:7.2f}")  # fmt: skip
+              f"{r['clip_median']:7.2f} {r['page_faults_median']:8.0f}")  # fmt: skip
+    for n in counts:  # the runs of a repeat are neighbours in time: their ratio is steadier
+        if ("dask", n) in times:
+            ratios = [d / p for d, p in zip(times[("dask", n)], times[("pool", n)], strict=True)]
+            print(f"Dask / pool with {n} worker(s), run by run: "
+                  + ", ".join(f"{x:.2f}x" for x in ratios)
+                  + f" (median {np.median(ratios):.2f}x)")  # fmt: skip
     print("targets: 2 workers >= 1.70x one; Dask time within 10% of the pool (vs pool <= 1.10x)")
     print(
         "CPU s: user + system time of the workers and this process per run, parent: of this "
         "process alone; clip s: median seconds of one clip in its worker (load, landmarks, "
-        f"render, encode); load now {load()}"
+        f"render, encode), faults: the workers' minor page faults per run (median); "
+        f"load now {load()}"
         " (the kernel shares the CPU per session: on a busy machine more workers cannot "
         "get more of it)"
     )
