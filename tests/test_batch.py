@@ -340,3 +340,46 @@ def test_worker_setup_keeps_frame_buffers_in_the_heap_under_dasks_trim_threshold
     before, after = (int(v) for v in out.split())
     assert before > 10_000  # 100 frames: two 830 KB buffers paged in each time
     assert after < before / 20
+
+
+def _threads_while_coding(path, frames) -> int:
+    """Most threads this process had while decoding ``path`` and encoding its frames."""
+    from tssw.video import VideoWriter
+
+    most = 0
+    with open_video(str(path)) as r, VideoWriter(str(path) + ".out.mp4", r.info.width,
+                                                 r.info.height, r.info.fps, threaded=False,
+                                                 overwrite=True) as w:  # fmt: skip
+        for _, f in r.frames(0, frames):
+            w.write(f)
+            most = max(most, len(os.listdir("/proc/self/task")))
+    return most
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/task"), reason="counts threads in /proc")
+def test_codec_threads_of_a_worker_reach_the_decoder_and_encoder(tmp_path):
+    from tssw.batch_executors import worker_setup
+    from tssw.video.codec_threads import codec_threads, set_codec_threads
+
+    video = shutil.copy(SAMPLE, tmp_path / "clip.mpg")
+    idle = len(os.listdir("/proc/self/task"))
+    try:
+        set_codec_threads(1)
+        one = _threads_while_coding(video, 40)
+        # a worker with one core's share gets one codec thread, one with every core the
+        # codecs' own pools (as a one-piece tssw render has)
+        worker_setup(1)
+        assert codec_threads() == 1
+        worker_setup(os.cpu_count() or 1)
+        assert codec_threads() is None
+        own = _threads_while_coding(video, 40)
+    finally:
+        set_codec_threads(None)
+        import cv2
+
+        cv2.setNumThreads(os.cpu_count() or 1)
+    assert one <= idle + 1  # the decode-ahead thread at most: no codec thread pools
+    if (os.cpu_count() or 1) > 1:
+        assert own >= idle + 3  # x264's and the decoder's own pools
+    with pytest.raises(ValueError, match="1 or more"):
+        set_codec_threads(0)

@@ -50,11 +50,16 @@ _SET_UP: list = []
 
 def worker_setup(cv_threads: int) -> None:
     """The same render settings in every worker of either executor: one BLAS thread,
-    ``cv_threads`` OpenCV threads and :data:`HEAP_KEEP` (glibc only; once per process)."""
+    ``cv_threads`` OpenCV threads, as many per decoder and encoder
+    (:mod:`tssw.video.codec_threads`; the codecs' own when the worker has every core) and
+    :data:`HEAP_KEEP` (glibc only; once per process)."""
     import cv2
     from threadpoolctl import threadpool_limits
 
+    from tssw.video.codec_threads import set_codec_threads
+
     cv2.setNumThreads(int(cv_threads))
+    set_codec_threads(None if cv_threads >= (os.cpu_count() or 1) else cv_threads)
     if _SET_UP:
         return
     _SET_UP.append(True)

@@ -16,6 +16,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from tssw.errors import VideoError
+from tssw.video import codec_threads
 from tssw.video.buffers import BIG_FRAME
 from tssw.video.info import VideoInfo, probe
 from tssw.video.probe import FrameIndex, build_index, decode_loop, open_container
@@ -23,7 +24,7 @@ from tssw.video.probe import FrameIndex, build_index, decode_loop, open_containe
 
 def to_bgr(frame, rotation: int) -> np.ndarray:
     """Convert a PyAV frame to an upright (H, W, 3) uint8 BGR array (contiguous)."""
-    img = frame.to_ndarray(format="bgr24")
+    img = frame.to_ndarray(format="bgr24", threads=codec_threads.scaler_threads())
     if rotation:
         img = np.ascontiguousarray(np.rot90(img, k=-(rotation // 90)))
     return img
@@ -204,6 +205,7 @@ class VideoReader:
             container, stream = open_container(self.path)
             try:
                 stream.thread_type = thread_type
+                codec_threads.apply(stream.codec_context)
                 yield from enumerate(decode_loop(container, stream))
             finally:
                 container.close()
@@ -220,6 +222,7 @@ class VideoReader:
             else:
                 container, stream = open_container(self.path)
                 stream.thread_type = thread_type
+                codec_threads.apply(stream.codec_context)  # a batch worker's own count
             try:
                 if k > 0:
                     container.seek(int(idx.pts[k]), stream=stream, backward=True)

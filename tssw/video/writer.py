@@ -20,6 +20,7 @@ import numpy as np
 
 from tssw import outputs
 from tssw.errors import OutputError, VideoError
+from tssw.video import codec_threads
 from tssw.video.audio import AudioCarrier
 from tssw.video.buffers import BIG_FRAME, queue_depth, return_large_buffers
 
@@ -160,6 +161,7 @@ class VideoWriter:
                 stream.options = {"crf": str(crf), "preset": preset, "keyint": str(gop)}
                 if w * h >= BIG_FRAME:  # 4K: x264's look-ahead frames are ~120 MB of RSS
                     stream.options["x264-params"] = "rc-lookahead=5:sync-lookahead=0"
+            codec_threads.apply(stream.codec_context)  # a batch worker's own count
             self.encoder = name
             return stream
         raise VideoError(f"no H.264 encoder is available in this FFmpeg build ({last_error})")
@@ -204,7 +206,8 @@ class VideoWriter:
     def _encode(self, f: np.ndarray, i: int) -> None:
         if f.shape[:2] != (self.output_size[1], self.output_size[0]):
             f = np.pad(f, ((0, self.height % 2), (0, self.width % 2), (0, 0)), mode="edge")
-        frame = av.VideoFrame.from_ndarray(f, format="bgr24").reformat(format="yuv420p")
+        frame = av.VideoFrame.from_ndarray(f, format="bgr24")
+        frame = frame.reformat(format="yuv420p", threads=codec_threads.scaler_threads())
         if self.timestamps is None:
             frame.pts = i
             t = i / self.fps
