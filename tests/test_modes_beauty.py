@@ -108,3 +108,38 @@ def test_user_set_in_pixels(tmp_path, training):
     np.savez(bad, points=shapes)
     with pytest.raises(ValueError, match="not a shapes file"):
         beauty_set.load(bad)
+
+
+def test_kernel_target_is_continuous_in_the_face(training):
+    """Walking from one face to another, the target never jumps when neighbours trade places.
+
+    With a hard cut at the k-th neighbour the target jumped at each swap (up to 3 px of a
+    260 px face for a 0.25 px change of the points); with the fade it changes in proportion.
+    """
+    m = BeautyModel(training.for_sex("F"))
+    v0 = beauty_set.distance_vectors(training.shapes[11], m.edges)
+    v1 = beauty_set.distance_vectors(training.shapes[400], m.edges)
+    s = np.linspace(0.0, 1.0, 801)
+    targets = np.array([m.target_distances((1 - a) * v0 + a * v1) for a in s])
+    steps = np.linalg.norm(np.diff(targets, axis=0), axis=1)
+    swaps = sum(
+        set(m.tree.query((1 - a) * v0 + a * v1, k=m.k)[1])
+        != set(m.tree.query((1 - b) * v0 + b * v1, k=m.k)[1])
+        for a, b in zip(s[:-1], s[1:], strict=True)
+    )
+    assert swaps >= 3  # the walk does cross the hard cut's discontinuities
+    assert steps.max() < 8 * np.median(steps)
+
+
+def test_neutral_shape_averages_frames_from_across_the_clip():
+    """Equally neutral frames are averaged from the whole clip, not the first few in a row."""
+    from tssw.modes.base import NEUTRAL_MAX, neutral_shape
+
+    base = mean_face()
+    T = 4 * NEUTRAL_MAX
+    drift = np.linspace(-1.0, 1.0, T)  # a slow, pose-like error of one jaw point (normalized)
+    frames = np.array([place(base) for _ in range(T)])
+    frames[:, 3, 0] += 80 * 0.02 * drift
+    _, shape = neutral_shape(Clip(points=frames, forehead=None, size=(288, 360)), None)
+    # The mean of frames spread over the clip cancels the drift; 10% in a row would not.
+    assert abs(shape[3, 0] - place(base)[3, 0]) < 0.05 * 80 * 0.02

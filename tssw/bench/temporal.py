@@ -16,6 +16,9 @@ landmarks, in memory (lossless); the ideal is per-frame MBA from the true landma
 Methods: the render methods (``tssw.pipeline.METHODS``: smooth = the default, smooth-tssw,
 tssw-follow, tssw, mba, mls-similarity) and the hand-made landmark filters before per-frame
 MBA: a causal 5-frame moving average, One Euro, and offline Gaussian smoothing (sigma 2).
+A last row, ``bias-floor``, is not a method but what no smoother of this track can go below:
+per-frame MBA from the true landmarks plus the default track's *mean* error in face
+coordinates (the fit's bias, carried by the true motion), so it has no temporal noise at all.
 The second part counts, on the shared real clips (``--clips``), frames detected, bridged,
 faded and lost and the **pops** (the edit switching between off and full within one frame).
 """
@@ -39,6 +42,7 @@ SHARED_CLIPS = ROOT.parent / "shared" / "data" / "videos"
 H, W = 480, 640
 FILTERS = ("mba+moving-average", "mba+one-euro", "mba+gauss2")
 METHODS = ("smooth", "smooth-tssw", "tssw-follow", "tssw", "mba", "mls-similarity") + FILTERS
+FLOOR = "bias-floor"
 
 
 def add_arguments(parser) -> None:
@@ -153,6 +157,22 @@ def filtered(seq, kind):
     return _with_points(seq, q)
 
 
+def bias_only(seq, truth, fps=25.0):
+    """The true points plus the default track's mean error in face coordinates, (T, 68, 2).
+
+    The error of frame ``t`` is taken to the first frame by the linear part of the true
+    similarity (``truth`` is one shape moved by a similarity per frame), averaged over the
+    frames, and carried back, so the result has the fit's bias and no temporal noise.
+    """
+    from tssw.temporal import prepare_track
+
+    S = prepare_track(seq, fps, smooth=True).points[:, :68]
+    lin = [fit_similarity(truth[0], q)[:, :2] for q in truth]
+    err = [np.linalg.solve(a, (s - q).T).T for a, s, q in zip(lin, S, truth, strict=True)]
+    mean = np.nanmean(err, axis=0)
+    return np.array([q + mean @ a.T for a, q in zip(lin, truth, strict=True)])
+
+
 def render_all(frames, seq, edit, method):
     """Rendered frames (grey float32) and fields of one method."""
     from tssw.modes import make_mode
@@ -188,9 +208,9 @@ def scores(grey, fields, ideal_g, ideal_f, mask):
 def run(args) -> dict:
     T = 40 if args.quick else args.frames
     images = [IMAGES[0]] if args.quick else IMAGES + [pathlib.Path(p) for p in args.image]
-    methods = args.methods.split(",") if args.methods else list(METHODS)
+    methods = args.methods.split(",") if args.methods else [*METHODS, FLOOR]
     if args.quick and not args.methods:
-        methods = ["smooth", "tssw", "mba", "mba+gauss2"]
+        methods = ["smooth", "tssw", "mba", "mba+gauss2", FLOOR]
     results: dict = {"frames": T, "rows": [], "clips": []}
     motions = [] if args.motions == "none" else args.motions.split(",")
     for kind in motions:
@@ -206,7 +226,11 @@ def run(args) -> dict:
                 cv2.fillConvexPoly(mask, hull, 1)
                 mask = mask.astype(bool)
                 for m in methods:
-                    g, f = render_all(frames, seq, edit, m)
+                    if m == FLOOR:
+                        g, f = render_all(frames, _with_points(seq, bias_only(seq, truth)),
+                                          edit, "mba")  # fmt: skip
+                    else:
+                        g, f = render_all(frames, seq, edit, m)
                     acc[m].append(scores(g, f, ideal_g, ideal_f, mask))
             base = (
                 {k: np.mean([s[k] for s in acc["mba"]]) for k in acc["mba"][0]}

@@ -138,21 +138,24 @@ def find_neutral(points: np.ndarray) -> int:
     return int(np.flatnonzero(ok)[np.argmin(score)])
 
 
-#: The neutral shape found automatically is the mean of this share of the clip's face
-#: frames, the most neutral first (at least one, at most NEUTRAL_MAX), each within
-#: NEUTRAL_SLACK (interocular units of the neutral score) of the most neutral.
-NEUTRAL_SHARE, NEUTRAL_MAX, NEUTRAL_SLACK = 0.1, 50, 0.05
+#: The neutral shape found automatically is the mean of the clip's face frames within
+#: NEUTRAL_SLACK (interocular units of the neutral score) of the most neutral one; when more
+#: than NEUTRAL_MAX qualify, NEUTRAL_MAX of them spread evenly over the clip's time.
+NEUTRAL_MAX, NEUTRAL_SLACK = 50, 0.05
 
 
 def neutral_shape(clip: Clip, neutral: int | None) -> tuple[int, np.ndarray]:
     """The neutral frame and the neutral shape (68, 2) in that frame's pixels.
 
     A frame the user chose gives its own points. Otherwise the shape is the mean of the
-    clip's most neutral frames (:data:`NEUTRAL_SHARE`), each taken to the most neutral one
-    by the similarity of its stable points: one detected frame carries that frame's
-    detector noise into every frame's edit (on a photo animated with known motion the
-    beauty edit of the tracked points differed from the true points' by 1.3-1.8 px of its
-    4.5 px), an average over many frames much less.
+    clip's frames about as neutral as the most neutral one (:data:`NEUTRAL_SLACK`), spread
+    over the clip (:data:`NEUTRAL_MAX`), each taken to the most neutral one by the similarity
+    of its stable points. The beauty target is an absolute shape, so the neutral shape's
+    error becomes the edit's: one detected frame carries its detector noise into every frame
+    (on a photo animated with known motion 1.3-1.8 px of a 4.5 px edit), and frames next to
+    each other on a smoothed track share their pose's bias of the fit, which frames from
+    across the clip average out (the edit's error on a moving head 0.50 -> 0.39 px RMS
+    against the 10% most neutral frames, which were neighbours).
     """
     if neutral is not None:
         n = check_neutral(clip, neutral)
@@ -164,13 +167,14 @@ def neutral_shape(clip: Clip, neutral: int | None) -> tuple[int, np.ndarray]:
     p = pts[ok].astype(np.float64)
     eyes = pose.eye_openness(p)
     score = pose.mouth_openness(p) + np.abs(eyes - np.median(eyes))
-    order = np.argsort(score, kind="stable")
-    k = int(np.clip(round(NEUTRAL_SHARE * len(ok)), 1, NEUTRAL_MAX))
-    pick = order[:k][score[order[:k]] <= score[order[0]] + NEUTRAL_SLACK]
-    best = p[pick[0]]
+    best_i = int(np.argmin(score))
+    near = np.flatnonzero(score <= score[best_i] + NEUTRAL_SLACK)  # in time order
+    if len(near) > NEUTRAL_MAX:
+        near = near[np.unique(np.linspace(0, len(near) - 1, NEUTRAL_MAX).round().astype(int))]
+    best = p[best_i]
     aligned = [pose.apply(pose.fit_similarity(p[i][pose.STABLE68], best[pose.STABLE68]), p[i])
-               for i in pick]  # fmt: skip
-    return int(ok[pick[0]]), np.mean(aligned, axis=0)
+               for i in near]  # fmt: skip
+    return int(ok[best_i]), np.mean(aligned, axis=0)
 
 
 def check_neutral(clip: Clip, neutral: int | None) -> int:

@@ -3,7 +3,9 @@
 1. The clip's neutral frame is normalized to the eye frame (interocular distance 1) and its
    distance vector ``v`` taken over the Delaunay edges of the training mean shape.
 2. Its ``k`` nearest training faces (same sex) get weights ``w_j = b_j exp(-|v - V_j|^2 /
-   sigma^2)`` (``b_j`` the rating); the target distances are ``sum w_j V_j / sum w_j``.
+   sigma^2)`` (``b_j`` the rating); the target distances are ``sum w_j V_j / sum w_j``. The
+   next few neighbours fade out smoothly instead of a hard cut at ``k``, so the target is
+   continuous in the face (see :meth:`BeautyModel.target_distances`).
 3. Levenberg-Marquardt finds the points whose edge lengths match the target distances,
    starting from (and weakly held to) the neutral shape.
 4. The neutral-frame edit ``target - neutral`` is carried to every frame by the similarity
@@ -83,12 +85,26 @@ class BeautyModel:
         self.tree = cKDTree(self.V)
 
     def target_distances(self, v: np.ndarray) -> np.ndarray:
-        """Kernel-weighted mean (E,) of the k training distance vectors nearest ``v`` (E,)."""
-        d, j = self.tree.query(v, k=self.k)
+        """Kernel-weighted mean (E,) of the training distance vectors nearest ``v`` (E,).
+
+        The ``k`` nearest faces carry the paper's weights ``b_j exp(-|v - V_j|^2 / sigma^2)``;
+        the next ``max(k, 2)`` fade out (a smoothstep from the ``k``-th neighbour's distance to
+        the last one's), so the target is a continuous function of ``v``. With a hard cut at
+        ``k`` two training faces trading places at the boundary moved the target by up to
+        3 px of a 260 px face for a 0.25 px change of the input points (a detector's noise).
+        """
+        pool = min(self.k + max(self.k, 2), len(self.training.scores))
+        d, j = self.tree.query(v, k=pool)
         d, j = np.atleast_1d(d), np.atleast_1d(j)
+        k = min(self.k, len(d))
+        fade = np.ones(len(d))
+        if len(d) > k:
+            span = d[-1] - d[k - 1]
+            x = np.clip((d[-1] - d) / span, 0.0, 1.0) if span > 1e-12 else (d <= d[k - 1]) * 1.0
+            fade = x * x * (3.0 - 2.0 * x)
         # Subtract the nearest distance inside the exponent: it cancels in the normalized
         # mean and keeps the weights from all underflowing to 0 for an unusual face.
-        w = self.training.scores[j] * np.exp(-(d**2 - d.min() ** 2) / self.sigma**2)
+        w = self.training.scores[j] * np.exp(-(d**2 - d.min() ** 2) / self.sigma**2) * fade
         return (w[:, None] * self.V[j]).sum(axis=0) / w.sum()
 
     def beautify(self, shape68: np.ndarray) -> np.ndarray:
