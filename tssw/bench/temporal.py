@@ -13,6 +13,10 @@ landmarks, in memory (lossless); the ideal is per-frame MBA from the true landma
 - pixel error: mean |output - ideal| over the face, grey levels
 - field jitter / error: the same for the backward displacement field, px (RMS)
 
+The output is 8-bit like a video file, so where output and ideal differ by a fraction of a
+grey level the rounding flips pixels by one level from frame to frame; ``--float`` renders
+float32 frames to show how much of the jitter that is.
+
 Methods: the render methods (``tssw.pipeline.METHODS``: smooth = the default, smooth-tssw,
 tssw-follow, tssw, mba, mls-similarity) and the hand-made landmark filters before per-frame
 MBA: a causal 5-frame moving average, One Euro, and offline Gaussian smoothing (sigma 2).
@@ -53,6 +57,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--motions", default="still,moving,fast-turn",
                         help="comma list, or 'none' for the real clips only")  # fmt: skip
     parser.add_argument("--edits", default="beauty,mouth-chin")
+    parser.add_argument("--float", action="store_true",
+                        help="render float32 frames (no rounding to 8 bits) to see the "
+                        "jitter that rounding adds")  # fmt: skip
     parser.add_argument("--clips", default=None,
                         help="folder of real clips for pops/edited counts (default: "
                         "../shared/data/videos when present; 'none' to skip)")  # fmt: skip
@@ -219,6 +226,8 @@ def run(args) -> dict:
             for image in images:
                 frames, truth = animate(image, kind, T)
                 seq = track(frames)
+                if args.float:
+                    frames = frames.astype(np.float32)
                 ideal_seq = _with_points(seq, truth)
                 ideal_g, ideal_f = render_all(frames, ideal_seq, edit, "mba")
                 hull = cv2.convexHull(np.vstack(truth).astype(np.float32)).astype(np.int32)
