@@ -12,6 +12,9 @@ landmarks, in memory (lossless); the ideal is per-frame MBA from the true landma
 - pixel jitter: RMS over the face of the frame-to-frame change of (output - ideal), grey levels
 - pixel error: mean |output - ideal| over the face, grey levels
 - field jitter / error: the same for the backward displacement field, px (RMS)
+- face jitter: pixel jitter with each frame's difference taken back to the first frame's
+  face coordinates by the true motion, so an edit that differs from the ideal but moves with
+  the face is not counted as flicker (on a moving head the image-space jitter is mostly that)
 
 The output is 8-bit like a video file, so where output and ideal differ by a fraction of a
 grey level the rounding flips pixels by one level from frame to frame; ``--float`` renders
@@ -201,11 +204,31 @@ def render_all(frames, seq, edit, method):
     return np.stack(grey), np.stack(fields)
 
 
-def scores(grey, fields, ideal_g, ideal_f, mask):
+def face_frame_jitter(grey, ideal_g, truth):
+    """RMS frame-to-frame change of (output - ideal) in the first frame's face coordinates.
+
+    Each frame's difference is resampled by the true motion into frame 0 (``truth`` is one
+    shape moved by a similarity per frame), so an edit that differs from the ideal but moves
+    with the face does not count, and flicker on the face does.
+    """
+    hull = cv2.convexHull(truth[0].astype(np.float32)).astype(np.int32)
+    mask = np.zeros((H, W), np.uint8)
+    cv2.fillConvexPoly(mask, hull, 1)
+    mask = cv2.erode(mask, np.ones((5, 5), np.uint8)).astype(bool)
+    back = []
+    for g, i, q in zip(grey, ideal_g, truth, strict=True):
+        m = fit_similarity(truth[0], q)  # frame-0 coordinates -> frame t
+        back.append(cv2.warpAffine(g - i, m, (W, H), flags=cv2.INTER_LINEAR
+                                   | cv2.WARP_INVERSE_MAP)[mask])  # fmt: skip
+    return float(np.sqrt(np.mean(np.diff(np.array(back), axis=0) ** 2)))
+
+
+def scores(grey, fields, ideal_g, ideal_f, mask, truth):
     e = (grey - ideal_g)[:, mask]
     ef = (fields - ideal_f)[:, :, mask]
     return {
         "pixel_jitter": float(np.sqrt(np.mean(np.diff(e, axis=0) ** 2))),
+        "face_jitter": face_frame_jitter(grey, ideal_g, truth),
         "pixel_error": float(np.mean(np.abs(e))),
         "field_jitter": float(np.sqrt(np.mean(np.sum(np.diff(ef, axis=0) ** 2, axis=1)))),
         "field_error": float(np.sqrt(np.mean(np.sum(ef**2, axis=1)))),
@@ -240,7 +263,7 @@ def run(args) -> dict:
                                           edit, "mba")  # fmt: skip
                     else:
                         g, f = render_all(frames, seq, edit, m)
-                    acc[m].append(scores(g, f, ideal_g, ideal_f, mask))
+                    acc[m].append(scores(g, f, ideal_g, ideal_f, mask, truth))
             base = (
                 {k: np.mean([s[k] for s in acc["mba"]]) for k in acc["mba"][0]}
                 if "mba" in acc
@@ -248,7 +271,7 @@ def run(args) -> dict:
             )
             print(f"\n{kind}, {edit} edit, {T} frames, {len(images)} image(s) (mean over images)")
             print(f"{'method':>20} {'px jitter':>9} {'vs MBA':>7} {'px err':>7} {'vs MBA':>7} "
-                  f"{'field jit':>9} {'vs MBA':>7} {'field err':>9}")  # fmt: skip
+                  f"{'field jit':>9} {'vs MBA':>7} {'field err':>9} {'face jit':>8} {'vs MBA':>7}")  # fmt: skip
             for m in methods:
                 s = {k: float(np.mean([x[k] for x in acc[m]])) for k in acc[m][0]}
                 row = {"motion": kind, "edit": edit, "method": m, **s}
@@ -264,8 +287,10 @@ def run(args) -> dict:
                 r1 = f"{row.get('jitter_ratio_vs_mba', np.nan):6.2f}x"
                 r2 = f"{row.get('error_ratio_vs_mba', np.nan):6.2f}x"
                 r3 = f"{row.get('field_jitter_ratio_vs_mba', np.nan):6.2f}x"
+                r4 = base["face_jitter"] / max(s["face_jitter"], 1e-12) if base else np.nan
                 print(f"{m:>20} {s['pixel_jitter']:9.3f} {r1} {s['pixel_error']:7.3f} {r2} "
-                      f"{s['field_jitter']:9.4f} {r3} {s['field_error']:9.3f}")  # fmt: skip
+                      f"{s['field_jitter']:9.4f} {r3} {s['field_error']:9.3f} "
+                      f"{s['face_jitter']:8.3f} {r4:6.2f}x")  # fmt: skip
     results["clips"] = clip_counts(args)
     return results
 
