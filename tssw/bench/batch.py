@@ -27,6 +27,13 @@ from pathlib import Path
 import numpy as np
 
 GRID = Path("/work/shared/data/videos/grid")
+#: The LocalCluster's settings, as a render farm would set its workers (printed with the
+#: table). The workers' statistical profiler samples every thread each 10 ms: 10-15% more
+#: CPU per clip here (4 GRID clips, 2 workers). The event-loop tick (a check that no
+#: handler blocks the loop, every 20 ms in the scheduler, each nanny and each worker) made
+#: an idle 2-worker cluster take 0.27 s CPU in this process and 0.29 s in its workers per
+#: 10 s; at 1 s, 0.16 s and 0.14 s.
+DASK_CONFIG = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s"}
 
 
 def add_arguments(parser) -> None:
@@ -92,9 +99,7 @@ def _executor(kind: str, n: int):
     import dask
     from distributed import Client, LocalCluster
 
-    # The workers' statistical profiler samples every thread each 10 ms: 10-15% more CPU
-    # per clip here (4 GRID clips, 2 workers), so a render farm is better without it.
-    dask.config.set({"distributed.worker.profile.enabled": False})
+    dask.config.set(DASK_CONFIG)
     # dashboard off; the scheduler's small HTTP server (health, metrics) on a free port
     with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                       dashboard_address=None, scheduler_kwargs={"dashboard_address": ":0"},
@@ -200,11 +205,12 @@ def run(args) -> dict:
             print(f"Dask / pool with {n} worker(s), run by run: "
                   + ", ".join(f"{x:.2f}x" for x in ratios)
                   + f" (median {np.median(ratios):.2f}x)")  # fmt: skip
-    print("targets: 2 workers >= 1.70x one; Dask time within 10% of the pool (vs pool <= 1.10x)")
+    print("targets: 2 workers >= 1.70x one; Dask time within 10% of the pool (vs pool <= 1.10x); "
+          "Dask config " + ", ".join(f"{k} = {v}" for k, v in DASK_CONFIG.items()))  # fmt: skip
     print(
         "CPU s: user + system time of the workers and this process per run, parent: of this "
         "process alone; clip s: median seconds of one clip in its worker (load, landmarks, "
-        f"render, encode), faults: the workers' minor page faults per run (median); "
+        "render, encode), faults: the workers' minor page faults per run (median); "
         f"load now {load()}"
         " (the kernel shares the CPU per session: on a busy machine more workers cannot "
         "get more of it)"
