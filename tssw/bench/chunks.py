@@ -11,7 +11,11 @@ cuts come from the landmarks (the tracker's); the search a clip without them wou
 timed apart. Then the two outputs are compared: frame count, every frame's timestamp, the
 audio packets, and at each join the change the render adds between neighbouring frames
 (output minus input mean absolute difference) against the same figure everywhere else
-(target: no larger). ``--profile`` then prints a cProfile of one chunk.
+(target: no larger). Each run also prints the CPU seconds of every thread (/proc sampled,
+:class:`ThreadCPU`) of the one-piece render and of each chunk worker, and the summary the
+bound they set: one piece using ``c`` cores, a split doing the same CPU work on ``n`` cores
+is at most ``n / c`` times faster (less CPU raises that bound in proportion).
+``--profile`` then prints a cProfile of one chunk.
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ from __future__ import annotations
 import hashlib
 import os
 import tempfile
+import threading
 import time
 from fractions import Fraction
 from pathlib import Path
@@ -134,6 +139,73 @@ def _compare(source, one, split, joins) -> dict:
     }  # fmt: skip
 
 
+class ThreadCPU:
+    """CPU seconds of every thread of processes ``pids`` while it runs (a context manager).
+
+    Threads end with their render (the decode, encode and codec threads), so /proc is
+    sampled every ``interval`` s and each thread keeps its last reading; ``per_process()``
+    then gives, per pid, the CPU of its threads that used at least ``floor`` s, largest
+    first (the process's own total, exited threads included, is :func:`cpu_seconds`').
+    """
+
+    def __init__(self, pids, interval: float = 0.2):
+        self.pids, self.interval = list(pids), interval
+        self.start_cpu: dict = {}
+        self.last: dict = {}
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="thread-cpu", daemon=True)
+
+    def _read(self) -> dict:
+        tick = os.sysconf("SC_CLK_TCK")
+        out = {}
+        for pid in self.pids:
+            try:
+                tids = os.listdir(f"/proc/{pid}/task")
+            except OSError:
+                continue
+            for tid in tids:
+                try:
+                    with open(f"/proc/{pid}/task/{tid}/stat") as f:
+                        v = f.read().rsplit(")", 1)[1].split()
+                    out[(pid, int(tid))] = (int(v[11]) + int(v[12])) / tick
+                except (OSError, IndexError, ValueError):
+                    pass
+        return out
+
+    def _run(self) -> None:
+        while not self._stop.wait(self.interval):
+            self.last.update(self._read())
+
+    def __enter__(self):
+        self.start_cpu = self._read()
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self._stop.set()
+        self._thread.join()
+        self.last.update(self._read())
+
+    def per_process(self, floor: float = 0.05) -> dict:
+        """``{pid: [CPU s of each thread, largest first]}`` (threads of at least ``floor``)."""
+        out: dict = {pid: [] for pid in self.pids}
+        for (pid, tid), c in self.last.items():
+            used = c - self.start_cpu.get((pid, tid), 0.0)
+            if used >= floor and tid != self._thread.native_id:
+                out[pid].append(used)
+        return {pid: sorted(v, reverse=True) for pid, v in out.items()}
+
+
+def _threads_line(sampled: ThreadCPU, names) -> str:
+    parts = []
+    for pid, cpus in sampled.per_process().items():
+        if cpus:
+            parts.append(f"{names.get(pid, pid)}: {len(cpus)} threads, "
+                         + " ".join(f"{c:.1f}" for c in cpus[:8])
+                         + (" ..." if len(cpus) > 8 else ""))  # fmt: skip
+    return "; ".join(parts)
+
+
 def _profile_chunk(clip, look, piece, workdir, top: int = 18) -> None:
     """cProfile of one chunk rendered in this process, as a worker renders it."""
     import cProfile
@@ -190,15 +262,20 @@ def run(args) -> dict:
             pool.start()
             pids = worker_pids(pool)
             # one piece and split interleaved, so a shared machine's load drifts over both
+            names = {p: f"worker {k + 1}" for k, p in enumerate(pids[:-1])}
+            names[os.getpid()] = "parent"
             for rep in range(args.repeats):
                 t0, c0 = time.perf_counter(), cpu_seconds([os.getpid()])
-                render(clip, one, "expression", {"c": 1.3}, overwrite=True)
+                with ThreadCPU([os.getpid()]) as threads_one:
+                    render(clip, one, "expression", {"c": 1.3}, overwrite=True)
                 t_one.append(time.perf_counter() - t0)
                 cpu_one.append(cpu_seconds([os.getpid()]) - c0)
                 cut_cache.unlink(missing_ok=True)  # a search, if the landmarks had no cuts
                 t0, c0 = time.perf_counter(), cpu_seconds(pids)
-                report = batch.run_batch(jobs, Path(tmp) / "split", pool, split=args.workers,
-                                         min_chunk=args.min_chunk, overwrite=True)  # fmt: skip
+                with ThreadCPU(pids) as threads_split:
+                    report = batch.run_batch(jobs, Path(tmp) / "split", pool,
+                                             split=args.workers, min_chunk=args.min_chunk,
+                                             overwrite=True)  # fmt: skip
                 t_split.append(time.perf_counter() - t0)
                 cpu_split.append(cpu_seconds(pids) - c0)
                 entry = report["clips"][0]
@@ -211,6 +288,8 @@ def run(args) -> dict:
                       + ", ".join(f"{x:.1f}" for x in entry["chunk_seconds"])
                       + f" s, join {entry['join_seconds']:.2f} s): "
                       f"{t_one[-1] / t_split[-1]:.2f}x; load {load()}", flush=True)  # fmt: skip
+                print(f"    CPU s per thread: one piece: {_threads_line(threads_one, {os.getpid(): 'parent'})}; "
+                      f"split: {_threads_line(threads_split, names)}", flush=True)  # fmt: skip
             cut_cache.unlink(missing_ok=True)
             t0 = time.perf_counter()
             cuts = clip_cuts(clip, args.workers, None, pool.map)
@@ -231,6 +310,13 @@ def run(args) -> dict:
           + f"); CPU {np.median(cpu_one):.1f} s vs {np.median(cpu_split):.1f} s, i.e. "
           f"{np.median(cpu_one) / m_one:.2f} vs {np.median(cpu_split) / m_split:.2f} cores "
           f"used; load {load()}")  # fmt: skip
+    c_one, c_split = float(np.median(cpu_one)), float(np.median(cpu_split))
+    cores = c_one / m_one
+    print(f"bound: one piece used {cores:.2f} cores, so the same CPU work on {args.workers} "
+          f"cores is at most {args.workers / cores:.2f}x faster; the split's CPU is "
+          f"{c_split / c_one:.2f}x one piece's, so at most "
+          f"{args.workers / cores * c_one / c_split:.2f}x (before the clip's preparation "
+          f"and the join, which run alone)")  # fmt: skip
     print(f"frames {cmp['frames_one']} vs {cmp['frames_split']}; timestamps equal: "
           f"{cmp['timestamps_equal']}; audio packets equal: {cmp['audio_equal']}")  # fmt: skip
     print("added neighbour change (grey levels) at the joins: "
