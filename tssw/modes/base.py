@@ -138,24 +138,26 @@ def find_neutral(points: np.ndarray) -> int:
     return int(np.flatnonzero(ok)[np.argmin(score)])
 
 
-#: The neutral shape found automatically is the mean of the clip's face frames within
-#: NEUTRAL_SLACK (interocular units of the neutral score) of the most neutral one; when more
-#: than NEUTRAL_MAX qualify, NEUTRAL_MAX of them spread evenly over the clip's time.
-NEUTRAL_MAX, NEUTRAL_SLACK = 50, 0.05
+#: The neutral shape found automatically is the mean of the clip's NEUTRAL_SHARE most neutral
+#: face frames (at least one, at most NEUTRAL_MAX), each within NEUTRAL_SLACK (interocular
+#: units of the neutral score) of the most neutral, and of every frame within NEUTRAL_TIE of
+#: it (as neutral, within the fit's noise); at most NEUTRAL_MAX, spread over the clip's time.
+NEUTRAL_SHARE, NEUTRAL_MAX, NEUTRAL_SLACK, NEUTRAL_TIE = 0.1, 50, 0.05, 0.005
 
 
 def neutral_shape(clip: Clip, neutral: int | None) -> tuple[int, np.ndarray]:
     """The neutral frame and the neutral shape (68, 2) in that frame's pixels.
 
     A frame the user chose gives its own points. Otherwise the shape is the mean of the
-    clip's frames about as neutral as the most neutral one (:data:`NEUTRAL_SLACK`), spread
-    over the clip (:data:`NEUTRAL_MAX`), each taken to the most neutral one by the similarity
-    of its stable points. The beauty target is an absolute shape, so the neutral shape's
-    error becomes the edit's: one detected frame carries its detector noise into every frame
-    (on a photo animated with known motion 1.3-1.8 px of a 4.5 px edit), and frames next to
-    each other on a smoothed track share their pose's bias of the fit, which frames from
-    across the clip average out (the edit's error on a moving head 0.50 -> 0.39 px RMS
-    against the 10% most neutral frames, which were neighbours).
+    clip's most neutral frames (:data:`NEUTRAL_SHARE`) and of all frames tied with the most
+    neutral one (:data:`NEUTRAL_TIE`), spread over the clip, each taken to the most neutral
+    one by the similarity of its stable points. The beauty target is an absolute shape, so
+    the neutral shape's error becomes the edit's: one detected frame carries its detector
+    noise into every frame (on a photo animated with known motion 1.3-1.8 px of a 4.5 px
+    edit), and on a still face the most neutral frames of a smoothed track are neighbours
+    sharing one pose's fit bias, which frames from across the clip average out (the edit's
+    error on a moving head 0.50 -> 0.39 px RMS). On talking clips the tie admits only
+    closed-mouth frames (e.g. 32 of 4,800), so the neutral mouth stays as closed as before.
     """
     if neutral is not None:
         n = check_neutral(clip, neutral)
@@ -167,8 +169,11 @@ def neutral_shape(clip: Clip, neutral: int | None) -> tuple[int, np.ndarray]:
     p = pts[ok].astype(np.float64)
     eyes = pose.eye_openness(p)
     score = pose.mouth_openness(p) + np.abs(eyes - np.median(eyes))
-    best_i = int(np.argmin(score))
-    near = np.flatnonzero(score <= score[best_i] + NEUTRAL_SLACK)  # in time order
+    order = np.argsort(score, kind="stable")
+    best_i = int(order[0])
+    k = int(np.clip(round(NEUTRAL_SHARE * len(ok)), 1, NEUTRAL_MAX))
+    most = order[:k][score[order[:k]] <= score[best_i] + NEUTRAL_SLACK]
+    near = np.union1d(most, np.flatnonzero(score <= score[best_i] + NEUTRAL_TIE))  # time order
     if len(near) > NEUTRAL_MAX:
         near = near[np.unique(np.linspace(0, len(near) - 1, NEUTRAL_MAX).round().astype(int))]
     best = p[best_i]
