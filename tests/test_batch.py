@@ -383,3 +383,21 @@ def test_codec_threads_of_a_worker_reach_the_decoder_and_encoder(tmp_path):
         assert own >= idle + 3  # x264's and the decoder's own pools
     with pytest.raises(ValueError, match="1 or more"):
         set_codec_threads(0)
+
+
+@pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="needs 2 cores to share")
+def test_pool_workers_share_the_cores_among_the_clips_that_run_at_once(clips, tmp_path):
+    cores = os.cpu_count()
+    look = _preset(params={"c": 1.5})
+    with batch.LocalPool(2) as pool:
+        one = batch.run_batch(batch.plan([str(clips / "short.mp4")], tmp_path / "a", look,
+                                         frame_range="0:8"), tmp_path / "a", pool)  # fmt: skip
+        two = batch.run_batch(batch.plan([str(clips / "short.mp4"), str(SAMPLE)],
+                                         tmp_path / "b", look, frame_range="0:8"),
+                              tmp_path / "b", pool)  # fmt: skip
+    # one clip on a 2-worker pool has every core (the codecs' own pools, as tssw render)
+    assert [c["status"] for c in one["clips"] + two["clips"]] == ["done"] * 3
+    assert one["clips"][0]["threads"] == {"opencv": cores, "codecs": "auto"}
+    # two at once: half the cores each, one codec thread each on a 2-core machine
+    for c in two["clips"]:
+        assert c["threads"] == {"opencv": cores // 2, "codecs": cores // 2}

@@ -85,11 +85,23 @@ def _pool_init(events, cancel, cv_threads: int) -> None:
     _POOL.update(events=events, cancel=cancel)
 
 
-def _pool_task(job: Job, overwrite: bool) -> dict:
+def _pool_task(job: Job, overwrite: bool, busy: int = 0) -> dict:
+    if busy:  # fewer clips than workers: each one gets their cores
+        worker_setup(max(1, (os.cpu_count() or 1) // busy))
     events = _POOL["events"]
     events.put(("start", job.index, None, None))
     send = _Throttled(lambda d, t: events.put(("frames", job.index, d, t)))
-    return run_job(job, overwrite=overwrite, progress=send, cancel=_POOL["cancel"])
+    entry = run_job(job, overwrite=overwrite, progress=send, cancel=_POOL["cancel"])
+    return {**entry, "threads": _threads_used()}
+
+
+def _threads_used() -> dict:
+    """The worker's thread settings for the report entry (codecs: "auto" = their own)."""
+    import cv2
+
+    from tssw.video.codec_threads import codec_threads
+
+    return {"opencv": cv2.getNumThreads(), "codecs": codec_threads() or "auto"}
 
 
 class LocalPool:
@@ -149,7 +161,9 @@ class LocalPool:
         own = self._pool is None
         self.start()
         self._stop.clear()
-        futures = {self._pool.submit(_pool_task, job, overwrite): job for job in jobs}
+        jobs = list(jobs)
+        busy = min(self.workers, len(jobs))  # workers that will render at once
+        futures = {self._pool.submit(_pool_task, job, overwrite, busy): job for job in jobs}
 
         def stop():
             self._stop.set()
@@ -233,18 +247,21 @@ class _DaskCancel:
         return self.value
 
 
-def _dask_task(job: Job, overwrite: bool, run_id: str, threads_on_host: dict) -> dict:
+def _dask_task(job: Job, overwrite: bool, run_id: str, threads_on_host: dict,
+               n_jobs: int = 0) -> dict:  # fmt: skip
     from distributed import get_worker
 
     worker = get_worker()
     busy = threads_on_host.get(worker.ip) or threads_on_host.get(worker.address) or 1
+    busy = min(busy, n_jobs or busy)  # fewer clips than threads: each gets more cores
     worker_setup(max(1, (os.cpu_count() or 1) // busy))
     topic = f"tssw-batch-{run_id}"
     name = f"{worker.address} ({socket.gethostname()})"
     worker.log_event(topic, ("start", job.index, None, None))
     send = _Throttled(lambda d, t: worker.log_event(topic, ("frames", job.index, d, t)), 0.5)
     cancel = _DaskCancel(f"tssw-cancel-{run_id}")
-    return run_job(job, overwrite=overwrite, progress=send, cancel=cancel, worker=name)
+    entry = run_job(job, overwrite=overwrite, progress=send, cancel=cancel, worker=name)
+    return {**entry, "threads": _threads_used()}
 
 
 class DaskExecutor:
@@ -312,11 +329,12 @@ class DaskExecutor:
         topic = f"tssw-batch-{run_id}"
         client.subscribe_topic(topic, lambda ev: events.put(ev[1]))
         stop = Event(f"tssw-cancel-{run_id}", client=client)
+        jobs = list(jobs)
         cv_threads = _threads_per_host(client)
         try:
             futures = {
-                client.submit(_dask_task, job, overwrite, run_id, cv_threads, pure=False,
-                              key=f"tssw-{run_id}-{job.index}"): job
+                client.submit(_dask_task, job, overwrite, run_id, cv_threads, len(jobs),
+                              pure=False, key=f"tssw-{run_id}-{job.index}"): job
                 for job in jobs
             }  # fmt: skip
             # running clips stop at their next check, queued ones as they start
