@@ -143,3 +143,16 @@ def test_neutral_shape_averages_frames_from_across_the_clip():
     _, shape = neutral_shape(Clip(points=frames, forehead=None, size=(288, 360)), None)
     # The mean of frames spread over the clip cancels the drift; 10% in a row would not.
     assert abs(shape[3, 0] - place(base)[3, 0]) < 0.05 * 80 * 0.02
+
+
+def test_neutral_shape_of_a_talking_clip_keeps_the_mouth_closed():
+    """Frames a little open (within the old 0.05 slack) do not open the neutral mouth."""
+    from tssw.modes.base import neutral_shape
+
+    base = mean_face()
+    rng = np.random.default_rng(3)
+    opening = np.where(rng.random(200) < 0.3, 0.0, rng.uniform(0.02, 0.04, 200))
+    frames = np.array([place(open_mouth(base, a)) for a in opening])
+    _, shape = neutral_shape(Clip(points=frames, forehead=None, size=(288, 360)), None)
+    closed = pose.mouth_openness(place(base)[None])[0]
+    assert pose.mouth_openness(shape[None])[0] < closed + 0.002
