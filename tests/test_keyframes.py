@@ -60,7 +60,7 @@ def test_render_follows_the_keyframed_weight(tmp_path):
 
     with open_video(out_k) as k, open_video(out_full) as f, open_video(SAMPLE) as src:
         # frame 7 (t = 2 in the outputs) is before the ramp: not edited at all
-        assert changed(f.frame(2), src.frame(7)) > 60
+        assert changed(f.frame(2), src.frame(7)) > 40  # 60 px with a one-frame neutral shape
         assert changed(k.frame(2), src.frame(7)) < 10
         # frame 15 is on the ramp: edited, less than the full edit
         assert 10 < changed(k.frame(10), src.frame(15)) < changed(f.frame(10), src.frame(15))
