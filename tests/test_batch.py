@@ -293,3 +293,111 @@ def test_sigterm_stops_the_batch_cleanly(clips, tmp_path):
     report = json.loads((out / "batch-report.json").read_text())
     assert report["clips"][0]["status"] == "cancelled"
     assert "0 done" in stdout and "stopping" in stderr
+
+
+_HEAP_PROBE = """
+import resource, sys
+import numpy as np
+from tssw.video.buffers import return_large_buffers
+def faults():
+    return resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+def frames():  # a frame's buffers (under the writer's 1 MiB mmap threshold) made and freed
+    f0 = faults()
+    for _ in range(100):
+        a = np.ones((288, 360), np.float64)
+        b = a * 2.0
+        del a, b
+    return faults() - f0
+return_large_buffers()  # as the video writer does in every render
+frames()
+before = frames()
+from tssw.batch_executors import worker_setup
+worker_setup(1)
+frames()
+print(before, frames())
+"""
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/stat"), reason="glibc/Linux malloc")
+def test_worker_setup_keeps_frame_buffers_in_the_heap_under_dasks_trim_threshold():
+    # Dask's nanny starts workers with MALLOC_TRIM_THRESHOLD_=65536: without worker_setup
+    # every frame's freed buffers were given back and paged in again (220,000 page faults
+    # for 8 GRID clips against 500 in a pool worker). glibc's default (128 KiB, fixed once
+    # the writer pins the mmap threshold) does the same to a process that freed nothing
+    # large before its first render.
+    import subprocess
+    import sys
+
+    import dask
+    import distributed  # noqa: F401  (its config holds the nanny's environment)
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    nanny = dask.config.get("distributed.nanny.pre-spawn-environ", {})
+    env = dict(os.environ, PYTHONPATH=root, MALLOC_TRIM_THRESHOLD_="65536")
+    env.update({k: str(v) for k, v in nanny.items()})
+    out = subprocess.run([sys.executable, "-c", _HEAP_PROBE], env=env, capture_output=True,
+                         text=True, check=True, timeout=60).stdout  # fmt: skip
+    before, after = (int(v) for v in out.split())
+    assert before > 10_000  # 100 frames: two 830 KB buffers paged in each time
+    assert after < before / 20
+
+
+def _threads_while_coding(path, frames) -> int:
+    """Most threads this process had while decoding ``path`` and encoding its frames."""
+    from tssw.video import VideoWriter
+
+    most = 0
+    with open_video(str(path)) as r, VideoWriter(str(path) + ".out.mp4", r.info.width,
+                                                 r.info.height, r.info.fps, threaded=False,
+                                                 overwrite=True) as w:  # fmt: skip
+        for _, f in r.frames(0, frames):
+            w.write(f)
+            most = max(most, len(os.listdir("/proc/self/task")))
+    return most
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/task"), reason="counts threads in /proc")
+def test_codec_threads_of_a_worker_reach_the_decoder_and_encoder(tmp_path):
+    from tssw.batch_executors import worker_setup
+    from tssw.video.codec_threads import codec_threads, set_codec_threads
+
+    video = shutil.copy(SAMPLE, tmp_path / "clip.mpg")
+    idle = len(os.listdir("/proc/self/task"))
+    try:
+        set_codec_threads(1)
+        one = _threads_while_coding(video, 40)
+        # a worker with one core's share gets one codec thread, one with every core the
+        # codecs' own pools (as a one-piece tssw render has)
+        worker_setup(1)
+        assert codec_threads() == 1
+        worker_setup(os.cpu_count() or 1)
+        assert codec_threads() is None
+        own = _threads_while_coding(video, 40)
+    finally:
+        set_codec_threads(None)
+        import cv2
+
+        cv2.setNumThreads(os.cpu_count() or 1)
+    assert one <= idle + 1  # the decode-ahead thread at most: no codec thread pools
+    if (os.cpu_count() or 1) > 1:
+        assert own >= idle + 3  # x264's and the decoder's own pools
+    with pytest.raises(ValueError, match="1 or more"):
+        set_codec_threads(0)
+
+
+@pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="needs 2 cores to share")
+def test_pool_workers_share_the_cores_among_the_clips_that_run_at_once(clips, tmp_path):
+    cores = os.cpu_count()
+    look = _preset(params={"c": 1.5})
+    with batch.LocalPool(2) as pool:
+        one = batch.run_batch(batch.plan([str(clips / "short.mp4")], tmp_path / "a", look,
+                                         frame_range="0:8"), tmp_path / "a", pool)  # fmt: skip
+        two = batch.run_batch(batch.plan([str(clips / "short.mp4"), str(SAMPLE)],
+                                         tmp_path / "b", look, frame_range="0:8"),
+                              tmp_path / "b", pool)  # fmt: skip
+    # one clip on a 2-worker pool has every core (the codecs' own pools, as tssw render)
+    assert [c["status"] for c in one["clips"] + two["clips"]] == ["done"] * 3
+    assert one["clips"][0]["threads"] == {"opencv": cores, "codecs": "auto"}
+    # two at once: half the cores each, one codec thread each on a 2-core machine
+    for c in two["clips"]:
+        assert c["threads"] == {"opencv": cores // 2, "codecs": cores // 2}

@@ -11,10 +11,13 @@ cancel reaches running clips through a shared event, so they stop without leavin
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import os
 import queue
 import signal
 import socket
+import sys
 import time
 import uuid
 from collections.abc import Callable
@@ -35,6 +38,40 @@ class _Throttled:
             self.send(done, total)
 
 
+#: Free heap a worker keeps before giving it back to the system (glibc M_TRIM_THRESHOLD).
+#: Dask's nanny starts workers with MALLOC_TRIM_THRESHOLD_=65536, so the heap's top was
+#: trimmed after each frame's buffers were freed and paged in again for the next frame:
+#: 220,000 page faults per 600 frames (8 GRID clips) against 500 in a pool worker, whose
+#: glibc raises the threshold itself. 8 MiB already brought them down to 450 here.
+HEAP_KEEP = 32 << 20
+_M_TRIM_THRESHOLD = -1  # glibc's mallopt parameter
+_SET_UP: list = []
+
+
+def worker_setup(cv_threads: int) -> None:
+    """The same render settings in every worker of either executor: one BLAS thread,
+    ``cv_threads`` OpenCV threads, as many per decoder and encoder
+    (:mod:`tssw.video.codec_threads`; the codecs' own when the worker has every core) and
+    :data:`HEAP_KEEP` (glibc only; once per process)."""
+    import cv2
+    from threadpoolctl import threadpool_limits
+
+    from tssw.video.codec_threads import set_codec_threads
+
+    cv2.setNumThreads(int(cv_threads))
+    set_codec_threads(None if cv_threads >= (os.cpu_count() or 1) else cv_threads)
+    if _SET_UP:
+        return
+    _SET_UP.append(True)
+    threadpool_limits(1, user_api="blas")
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+            libc.mallopt(_M_TRIM_THRESHOLD, HEAP_KEEP)
+        except (OSError, AttributeError):  # musl and others have no mallopt
+            pass
+
+
 # ---- local process pool ----------------------------------------------------------------
 _POOL: dict = {}
 
@@ -44,20 +81,27 @@ def _pool_init(events, cancel, cv_threads: int) -> None:
     # a SIGTERM to a worker stops its clip cleanly the same way.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, lambda *_: cancel.set())
-    from threadpoolctl import threadpool_limits
-
-    threadpool_limits(1, user_api="blas")
-    import cv2
-
-    cv2.setNumThreads(cv_threads)
+    worker_setup(cv_threads)
     _POOL.update(events=events, cancel=cancel)
 
 
-def _pool_task(job: Job, overwrite: bool) -> dict:
+def _pool_task(job: Job, overwrite: bool, busy: int = 0) -> dict:
+    if busy:  # fewer clips than workers: each one gets their cores
+        worker_setup(max(1, (os.cpu_count() or 1) // busy))
     events = _POOL["events"]
     events.put(("start", job.index, None, None))
     send = _Throttled(lambda d, t: events.put(("frames", job.index, d, t)))
-    return run_job(job, overwrite=overwrite, progress=send, cancel=_POOL["cancel"])
+    entry = run_job(job, overwrite=overwrite, progress=send, cancel=_POOL["cancel"])
+    return {**entry, "threads": _threads_used()}
+
+
+def _threads_used() -> dict:
+    """The worker's thread settings for the report entry (codecs: "auto" = their own)."""
+    import cv2
+
+    from tssw.video.codec_threads import codec_threads
+
+    return {"opencv": cv2.getNumThreads(), "codecs": codec_threads() or "auto"}
 
 
 class LocalPool:
@@ -117,7 +161,9 @@ class LocalPool:
         own = self._pool is None
         self.start()
         self._stop.clear()
-        futures = {self._pool.submit(_pool_task, job, overwrite): job for job in jobs}
+        jobs = list(jobs)
+        busy = min(self.workers, len(jobs))  # workers that will render at once
+        futures = {self._pool.submit(_pool_task, job, overwrite, busy): job for job in jobs}
 
         def stop():
             self._stop.set()
@@ -201,19 +247,21 @@ class _DaskCancel:
         return self.value
 
 
-def _dask_task(job: Job, overwrite: bool, run_id: str, threads_on_host: dict) -> dict:
-    import cv2
+def _dask_task(job: Job, overwrite: bool, run_id: str, threads_on_host: dict,
+               n_jobs: int = 0) -> dict:  # fmt: skip
     from distributed import get_worker
 
     worker = get_worker()
     busy = threads_on_host.get(worker.ip) or threads_on_host.get(worker.address) or 1
-    cv2.setNumThreads(max(1, (os.cpu_count() or 1) // busy))
+    busy = min(busy, n_jobs or busy)  # fewer clips than threads: each gets more cores
+    worker_setup(max(1, (os.cpu_count() or 1) // busy))
     topic = f"tssw-batch-{run_id}"
     name = f"{worker.address} ({socket.gethostname()})"
     worker.log_event(topic, ("start", job.index, None, None))
     send = _Throttled(lambda d, t: worker.log_event(topic, ("frames", job.index, d, t)), 0.5)
     cancel = _DaskCancel(f"tssw-cancel-{run_id}")
-    return run_job(job, overwrite=overwrite, progress=send, cancel=cancel, worker=name)
+    entry = run_job(job, overwrite=overwrite, progress=send, cancel=cancel, worker=name)
+    return {**entry, "threads": _threads_used()}
 
 
 class DaskExecutor:
@@ -281,11 +329,12 @@ class DaskExecutor:
         topic = f"tssw-batch-{run_id}"
         client.subscribe_topic(topic, lambda ev: events.put(ev[1]))
         stop = Event(f"tssw-cancel-{run_id}", client=client)
+        jobs = list(jobs)
         cv_threads = _threads_per_host(client)
         try:
             futures = {
-                client.submit(_dask_task, job, overwrite, run_id, cv_threads, pure=False,
-                              key=f"tssw-{run_id}-{job.index}"): job
+                client.submit(_dask_task, job, overwrite, run_id, cv_threads, len(jobs),
+                              pure=False, key=f"tssw-{run_id}-{job.index}"): job
                 for job in jobs
             }  # fmt: skip
             # running clips stop at their next check, queued ones as they start

@@ -12,10 +12,20 @@ landmarks, in memory (lossless); the ideal is per-frame MBA from the true landma
 - pixel jitter: RMS over the face of the frame-to-frame change of (output - ideal), grey levels
 - pixel error: mean |output - ideal| over the face, grey levels
 - field jitter / error: the same for the backward displacement field, px (RMS)
+- face jitter: pixel jitter with each frame's difference taken back to the first frame's
+  face coordinates by the true motion, so an edit that differs from the ideal but moves with
+  the face is not counted as flicker (on a moving head the image-space jitter is mostly that)
+
+The output is 8-bit like a video file, so where output and ideal differ by a fraction of a
+grey level the rounding flips pixels by one level from frame to frame; ``--float`` renders
+float32 frames to show how much of the jitter that is.
 
 Methods: the render methods (``tssw.pipeline.METHODS``: smooth = the default, smooth-tssw,
 tssw-follow, tssw, mba, mls-similarity) and the hand-made landmark filters before per-frame
 MBA: a causal 5-frame moving average, One Euro, and offline Gaussian smoothing (sigma 2).
+A last row, ``bias-floor``, is not a method but what no smoother of this track can go below:
+per-frame MBA from the true landmarks plus the default track's *mean* error in face
+coordinates (the fit's bias, carried by the true motion), so it has no temporal noise at all.
 The second part counts, on the shared real clips (``--clips``), frames detected, bridged,
 faded and lost and the **pops** (the edit switching between off and full within one frame).
 """
@@ -39,6 +49,7 @@ SHARED_CLIPS = ROOT.parent / "shared" / "data" / "videos"
 H, W = 480, 640
 FILTERS = ("mba+moving-average", "mba+one-euro", "mba+gauss2")
 METHODS = ("smooth", "smooth-tssw", "tssw-follow", "tssw", "mba", "mls-similarity") + FILTERS
+FLOOR = "bias-floor"
 
 
 def add_arguments(parser) -> None:
@@ -49,6 +60,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--motions", default="still,moving,fast-turn",
                         help="comma list, or 'none' for the real clips only")  # fmt: skip
     parser.add_argument("--edits", default="beauty,mouth-chin")
+    parser.add_argument("--float", action="store_true",
+                        help="render float32 frames (no rounding to 8 bits) to see the "
+                        "jitter that rounding adds")  # fmt: skip
     parser.add_argument("--clips", default=None,
                         help="folder of real clips for pops/edited counts (default: "
                         "../shared/data/videos when present; 'none' to skip)")  # fmt: skip
@@ -153,6 +167,22 @@ def filtered(seq, kind):
     return _with_points(seq, q)
 
 
+def bias_only(seq, truth, fps=25.0):
+    """The true points plus the default track's mean error in face coordinates, (T, 68, 2).
+
+    The error of frame ``t`` is taken to the first frame by the linear part of the true
+    similarity (``truth`` is one shape moved by a similarity per frame), averaged over the
+    frames, and carried back, so the result has the fit's bias and no temporal noise.
+    """
+    from tssw.temporal import prepare_track
+
+    S = prepare_track(seq, fps, smooth=True).points[:, :68]
+    lin = [fit_similarity(truth[0], q)[:, :2] for q in truth]
+    err = [np.linalg.solve(a, (s - q).T).T for a, s, q in zip(lin, S, truth, strict=True)]
+    mean = np.nanmean(err, axis=0)
+    return np.array([q + mean @ a.T for a, q in zip(lin, truth, strict=True)])
+
+
 def render_all(frames, seq, edit, method):
     """Rendered frames (grey float32) and fields of one method."""
     from tssw.modes import make_mode
@@ -174,11 +204,31 @@ def render_all(frames, seq, edit, method):
     return np.stack(grey), np.stack(fields)
 
 
-def scores(grey, fields, ideal_g, ideal_f, mask):
+def face_frame_jitter(grey, ideal_g, truth):
+    """RMS frame-to-frame change of (output - ideal) in the first frame's face coordinates.
+
+    Each frame's difference is resampled by the true motion into frame 0 (``truth`` is one
+    shape moved by a similarity per frame), so an edit that differs from the ideal but moves
+    with the face does not count, and flicker on the face does.
+    """
+    hull = cv2.convexHull(truth[0].astype(np.float32)).astype(np.int32)
+    mask = np.zeros((H, W), np.uint8)
+    cv2.fillConvexPoly(mask, hull, 1)
+    mask = cv2.erode(mask, np.ones((5, 5), np.uint8)).astype(bool)
+    back = []
+    for g, i, q in zip(grey, ideal_g, truth, strict=True):
+        m = fit_similarity(truth[0], q)  # frame-0 coordinates -> frame t
+        back.append(cv2.warpAffine(g - i, m, (W, H), flags=cv2.INTER_LINEAR
+                                   | cv2.WARP_INVERSE_MAP)[mask])  # fmt: skip
+    return float(np.sqrt(np.mean(np.diff(np.array(back), axis=0) ** 2)))
+
+
+def scores(grey, fields, ideal_g, ideal_f, mask, truth):
     e = (grey - ideal_g)[:, mask]
     ef = (fields - ideal_f)[:, :, mask]
     return {
         "pixel_jitter": float(np.sqrt(np.mean(np.diff(e, axis=0) ** 2))),
+        "face_jitter": face_frame_jitter(grey, ideal_g, truth),
         "pixel_error": float(np.mean(np.abs(e))),
         "field_jitter": float(np.sqrt(np.mean(np.sum(np.diff(ef, axis=0) ** 2, axis=1)))),
         "field_error": float(np.sqrt(np.mean(np.sum(ef**2, axis=1)))),
@@ -188,9 +238,9 @@ def scores(grey, fields, ideal_g, ideal_f, mask):
 def run(args) -> dict:
     T = 40 if args.quick else args.frames
     images = [IMAGES[0]] if args.quick else IMAGES + [pathlib.Path(p) for p in args.image]
-    methods = args.methods.split(",") if args.methods else list(METHODS)
+    methods = args.methods.split(",") if args.methods else [*METHODS, FLOOR]
     if args.quick and not args.methods:
-        methods = ["smooth", "tssw", "mba", "mba+gauss2"]
+        methods = ["smooth", "tssw", "mba", "mba+gauss2", FLOOR]
     results: dict = {"frames": T, "rows": [], "clips": []}
     motions = [] if args.motions == "none" else args.motions.split(",")
     for kind in motions:
@@ -199,6 +249,8 @@ def run(args) -> dict:
             for image in images:
                 frames, truth = animate(image, kind, T)
                 seq = track(frames)
+                if args.float:
+                    frames = frames.astype(np.float32)
                 ideal_seq = _with_points(seq, truth)
                 ideal_g, ideal_f = render_all(frames, ideal_seq, edit, "mba")
                 hull = cv2.convexHull(np.vstack(truth).astype(np.float32)).astype(np.int32)
@@ -206,8 +258,12 @@ def run(args) -> dict:
                 cv2.fillConvexPoly(mask, hull, 1)
                 mask = mask.astype(bool)
                 for m in methods:
-                    g, f = render_all(frames, seq, edit, m)
-                    acc[m].append(scores(g, f, ideal_g, ideal_f, mask))
+                    if m == FLOOR:
+                        g, f = render_all(frames, _with_points(seq, bias_only(seq, truth)),
+                                          edit, "mba")  # fmt: skip
+                    else:
+                        g, f = render_all(frames, seq, edit, m)
+                    acc[m].append(scores(g, f, ideal_g, ideal_f, mask, truth))
             base = (
                 {k: np.mean([s[k] for s in acc["mba"]]) for k in acc["mba"][0]}
                 if "mba" in acc
@@ -215,7 +271,7 @@ def run(args) -> dict:
             )
             print(f"\n{kind}, {edit} edit, {T} frames, {len(images)} image(s) (mean over images)")
             print(f"{'method':>20} {'px jitter':>9} {'vs MBA':>7} {'px err':>7} {'vs MBA':>7} "
-                  f"{'field jit':>9} {'vs MBA':>7} {'field err':>9}")  # fmt: skip
+                  f"{'field jit':>9} {'vs MBA':>7} {'field err':>9} {'face jit':>8} {'vs MBA':>7}")  # fmt: skip
             for m in methods:
                 s = {k: float(np.mean([x[k] for x in acc[m]])) for k in acc[m][0]}
                 row = {"motion": kind, "edit": edit, "method": m, **s}
@@ -231,8 +287,10 @@ def run(args) -> dict:
                 r1 = f"{row.get('jitter_ratio_vs_mba', np.nan):6.2f}x"
                 r2 = f"{row.get('error_ratio_vs_mba', np.nan):6.2f}x"
                 r3 = f"{row.get('field_jitter_ratio_vs_mba', np.nan):6.2f}x"
+                r4 = base["face_jitter"] / max(s["face_jitter"], 1e-12) if base else np.nan
                 print(f"{m:>20} {s['pixel_jitter']:9.3f} {r1} {s['pixel_error']:7.3f} {r2} "
-                      f"{s['field_jitter']:9.4f} {r3} {s['field_error']:9.3f}")  # fmt: skip
+                      f"{s['field_jitter']:9.4f} {r3} {s['field_error']:9.3f} "
+                      f"{s['face_jitter']:8.3f} {r4:6.2f}x")  # fmt: skip
     results["clips"] = clip_counts(args)
     return results
 
