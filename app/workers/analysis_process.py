@@ -70,6 +70,8 @@ def _child(requests, results, parent: int) -> None:
                 poll(block=False)
                 if job in cancelled:
                     break
+                if os.getppid() != parent:
+                    return  # the editor was killed mid-analysis: no one reads on
         except Exception as exc:  # the editor shows it as one line
             results.put((job, ("failed", f"{type(exc).__name__}: {exc}")))
         results.put((job, ("end",)))
