@@ -17,7 +17,7 @@ import tempfile
 import time
 
 from tssw.video import open_video
-from tssw.video.probe import _INDEX_CACHE
+from tssw.video.probe import forget_index
 from tssw.video.transcoder import transcode
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -36,7 +36,7 @@ def add_arguments(parser) -> None:
 
 def _fetch_times(path, fetches: int, seed: int = 0) -> dict:
     """Median seconds of a random ``frame(i)`` (cache of 1: every fetch decodes) and of a step."""
-    _INDEX_CACHE.clear()
+    forget_index()
     t = time.perf_counter()
     reader = open_video(path, cache_size=1)
     open_s = time.perf_counter() - t
