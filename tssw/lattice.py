@@ -8,6 +8,7 @@ sits at pixel ``((b-1)*s, (a-1)*s)``. Lattices are indexed ``[row, col]`` = ``[a
 
 from __future__ import annotations
 
+import functools
 import math
 from functools import cached_property
 
@@ -37,11 +38,14 @@ def bspline_basis(u: np.ndarray) -> np.ndarray:
     )
 
 
-def _refine_1d(n_coarse: int, n_fine: int) -> sp.csr_matrix:
+@functools.lru_cache(maxsize=64)
+def _refine_1d(n_coarse: int, n_fine: int) -> np.ndarray:
     """Exact dyadic refinement in 1D: fine node ``2a-1+d`` gets ``(1,4,6,4,1)/8`` of ``a``.
 
     Fine indices outside ``[0, n_fine)`` belong to basis functions whose support misses the
-    image, so dropping them keeps the refinement exact on the image.
+    image, so dropping them keeps the refinement exact on the image. Dense (n_fine,
+    n_coarse) and read-only, cached per size: MBA refines every level of every frame, and
+    building a sparse matrix each time cost more than the product.
     """
     taps = np.array([1.0, 4.0, 6.0, 4.0, 1.0]) / 8.0
     a = np.repeat(np.arange(n_coarse), 5)
@@ -49,7 +53,10 @@ def _refine_1d(n_coarse: int, n_fine: int) -> sp.csr_matrix:
     rows = 2 * a - 1 + d
     vals = np.tile(taps, n_coarse)
     keep = (rows >= 0) & (rows < n_fine)
-    return sp.csr_matrix((vals[keep], (rows[keep], a[keep])), shape=(n_fine, n_coarse))
+    out = np.zeros((n_fine, n_coarse))
+    out[rows[keep], a[keep]] = vals[keep]
+    out.flags.writeable = False
+    return out
 
 
 class LatticeGrid:
@@ -131,6 +138,30 @@ class LatticeGrid:
         )
 
     # -- scattered points -----------------------------------------------------------------
+    def weight_entries(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The non-zeros of :meth:`weights`, row by row: each point's 16 nodes and weights.
+
+        Parameters
+        ----------
+        points : ndarray, shape (K, 2)
+            ``(x, y)`` pixels, expected inside the image.
+
+        Returns
+        -------
+        nodes : ndarray of int64, shape (K, 16)
+            Indices into the flattened (row-major) lattice; distinct within a row.
+        values : ndarray, shape (K, 16)
+            The B-spline weights; each row sums to 1.
+        """
+        pts = _as_points(points)
+        m, n = self.shape
+        i, v = self._cell(pts[:, 1], m)
+        j, u = self._cell(pts[:, 0], n)
+        by, bx = bspline_basis(v), bspline_basis(u)
+        vals = (by[:, :, None] * bx[:, None, :]).reshape(len(pts), 16)
+        cols = (i[:, None] + np.arange(4))[:, :, None] * n + (j[:, None] + np.arange(4))[:, None, :]
+        return cols.reshape(len(pts), 16), vals
+
     def weights(self, points: np.ndarray) -> sp.csr_matrix:
         """The B-spline weight matrix ``W`` of Eq. 5.
 
@@ -145,17 +176,11 @@ class LatticeGrid:
             Row ``k`` holds the 16 weights of point ``k`` on the flattened (row-major)
             lattice, so ``W @ psi.ravel()`` evaluates the surface at the points.
         """
-        pts = _as_points(points)
-        m, n = self.shape
-        i, v = self._cell(pts[:, 1], m)
-        j, u = self._cell(pts[:, 0], n)
-        by, bx = bspline_basis(v), bspline_basis(u)
-        vals = (by[:, :, None] * bx[:, None, :]).reshape(len(pts), 16)
-        cols = (i[:, None] + np.arange(4))[:, :, None] * n + (j[:, None] + np.arange(4))[:, None, :]
-        rows = np.repeat(np.arange(len(pts)), 16)
-        w = sp.csr_matrix((vals.ravel(), (rows, cols.reshape(-1))), shape=(len(pts), m * n))
-        w.sum_duplicates()
-        return w
+        cols, vals = self.weight_entries(points)
+        k = len(cols)
+        return sp.csr_matrix(
+            (vals.ravel(), cols.ravel(), np.arange(0, 16 * k + 1, 16)), shape=(k, self.size)
+        )
 
     def evaluate(self, psi: np.ndarray, points: np.ndarray) -> np.ndarray:
         """Surface values at points.
@@ -172,10 +197,11 @@ class LatticeGrid:
         ndarray, shape (K,) or (K, 2)
         """
         psi = self._check_lattice(psi)
-        w = self.weights(points)
+        cols, vals = self.weight_entries(points)
         if psi.ndim == 2:
-            return w @ psi.ravel()
-        return w @ psi.reshape(psi.shape[0], -1).T
+            return (psi.ravel()[cols] * vals).sum(axis=1)
+        flat = psi.reshape(psi.shape[0], -1)
+        return np.ascontiguousarray((flat[:, cols] * vals).sum(axis=2).T)
 
     # -- dense surfaces -------------------------------------------------------------------
     @cached_property
@@ -259,9 +285,7 @@ class LatticeGrid:
         fine = self.finer()
         ry = _refine_1d(self.shape[0], fine.shape[0])
         rx = _refine_1d(self.shape[1], fine.shape[1])
-        if psi.ndim == 2:
-            return ry @ (rx @ psi.T).T
-        return np.stack([ry @ (rx @ p.T).T for p in psi])
+        return ry @ psi @ rx.T
 
     def node_positions(self) -> tuple[np.ndarray, np.ndarray]:
         """Pixel positions of the control nodes: ``x`` of the columns (n,), ``y`` of rows (m,)."""

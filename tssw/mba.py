@@ -33,18 +33,21 @@ def ba_level(grid: LatticeGrid, points: np.ndarray, values: np.ndarray) -> np.nd
     -------
     ndarray, shape (m, n) or (C, m, n)
     """
-    w = grid.weights(points)
+    nodes, w = grid.weight_entries(points)
     z = np.asarray(values, dtype=float)
-    w2 = w.multiply(w).tocsr()
-    sw2 = np.asarray(w2.sum(axis=1)).ravel()
-    proposal = z / sw2 if z.ndim == 1 else z / sw2[:, None]
-    num = w2.multiply(w).T @ proposal
-    den = np.asarray(w2.sum(axis=0)).ravel()
-    safe = np.where(den > 0, den, 1.0)
-    phi = num / safe if z.ndim == 1 else num / safe[:, None]
-    phi[den == 0] = 0.0
+    w2 = w * w
+    # each point's proposal to its 16 nodes, times the w^2 the node weighs it by
+    share = w2 * w / w2.sum(axis=1)[:, None]
     m, n = grid.shape
-    return phi.reshape(m, n) if z.ndim == 1 else phi.T.reshape(-1, m, n)
+    flat = nodes.ravel()
+    den = np.bincount(flat, w2.ravel(), minlength=m * n)
+    safe = np.where(den > 0, den, 1.0)
+    cols = z[:, None] if z.ndim == 1 else z
+    phi = np.empty((cols.shape[1], m * n))
+    for c in range(cols.shape[1]):
+        num = np.bincount(flat, (share * cols[:, c : c + 1]).ravel(), minlength=m * n)
+        phi[c] = np.where(den > 0, num / safe, 0.0)
+    return phi.reshape(m, n) if z.ndim == 1 else phi.reshape(-1, m, n)
 
 
 def mba(

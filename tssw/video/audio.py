@@ -84,6 +84,10 @@ class AudioCarrier:
             self._layout = aac_layout(self._in.codec_context)
             self._out.layout = self._layout
             self._out.bit_rate = 192000
+            # FFmpeg's "fast" coder: at this rate its maintainers found it sounds better than
+            # the default "twoloop" and it takes less than half the CPU (3 s of GRID's MP2
+            # audio: 0.106 -> 0.047 s, as much as the video's encode in a 75-frame clip).
+            self._out.options = {"aac_coder": "fast"}
             self._rate = rate
             self._resampler = av.AudioResampler(format="fltp", layout=self._layout, rate=rate)
             self._written = 0  # output samples so far: the next frame's pts
