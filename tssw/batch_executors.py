@@ -48,6 +48,16 @@ _M_TRIM_THRESHOLD = -1  # glibc's mallopt parameter
 _SET_UP: list = []
 
 
+def usable_cores() -> int:
+    """The CPUs this process may run on: its affinity (``taskset``, a container's or a
+    render farm's cpuset), not every core of the machine; ``os.cpu_count()`` where the
+    system has no affinity call."""
+    try:
+        return len(os.sched_getaffinity(0)) or 1
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
 def worker_setup(cv_threads: int) -> None:
     """The same render settings in every worker of either executor: one BLAS thread,
     ``cv_threads`` OpenCV threads, as many per decoder and encoder
@@ -59,7 +69,7 @@ def worker_setup(cv_threads: int) -> None:
     from tssw.video.codec_threads import set_codec_threads
 
     cv2.setNumThreads(int(cv_threads))
-    set_codec_threads(None if cv_threads >= (os.cpu_count() or 1) else cv_threads)
+    set_codec_threads(None if cv_threads >= usable_cores() else cv_threads)
     if _SET_UP:
         return
     _SET_UP.append(True)
@@ -87,7 +97,7 @@ def _pool_init(events, cancel, cv_threads: int) -> None:
 
 def _pool_task(job: Job, overwrite: bool, busy: int = 0) -> dict:
     if busy:  # fewer clips than workers: each one gets their cores
-        worker_setup(max(1, (os.cpu_count() or 1) // busy))
+        worker_setup(max(1, usable_cores() // busy))
     events = _POOL["events"]
     events.put(("start", job.index, None, None))
     send = _Throttled(lambda d, t: events.put(("frames", job.index, d, t)))
@@ -105,11 +115,12 @@ def _threads_used() -> dict:
 
 
 class LocalPool:
-    """Clips in parallel on this machine: ``workers`` processes (default one per core),
-    each with one BLAS thread and ``cores // workers`` OpenCV threads."""
+    """Clips in parallel on this machine: ``workers`` processes (default one per usable
+    core, :func:`usable_cores`), each with one BLAS thread and ``cores // workers`` OpenCV
+    threads."""
 
     def __init__(self, workers: int | None = None):
-        cores = os.cpu_count() or 1
+        cores = usable_cores()
         self.workers = int(workers) if workers else cores
         if self.workers < 1:
             raise BatchError(f"--workers must be 1 or more, got {workers}")
@@ -254,7 +265,7 @@ def _dask_task(job: Job, overwrite: bool, run_id: str, threads_on_host: dict,
     worker = get_worker()
     busy = threads_on_host.get(worker.ip) or threads_on_host.get(worker.address) or 1
     busy = min(busy, n_jobs or busy)  # fewer clips than threads: each gets more cores
-    worker_setup(max(1, (os.cpu_count() or 1) // busy))
+    worker_setup(max(1, usable_cores() // busy))
     topic = f"tssw-batch-{run_id}"
     name = f"{worker.address} ({socket.gethostname()})"
     worker.log_event(topic, ("start", job.index, None, None))

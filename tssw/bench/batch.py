@@ -4,7 +4,11 @@ Only one executor is alive at a time: each timed run starts its executor (the po
 processes, or a Dask LocalCluster with its client), warms it with one untimed batch of two
 clips per worker, times the batch and closes it, so the start-up and the warm-up are
 excluded for both kinds alike and no idle cluster (its scheduler and nannies in this
-process, its workers' heartbeats) takes CPU from another setting's run. The settings run
+process, its workers' heartbeats) takes CPU from another setting's run. Beside the pool
+of 1 and of 2 workers, "1 core" is the pool of 1 worker held to one core (affinity, as
+``taskset -c 0``; it then gives itself one thread per codec, as each of 2 workers does):
+a lone worker's decode and encode run on threads of their own, so the plain pool of 1
+already uses more than a core, and the table gives 2 workers against both. The settings run
 in turn within each repeat (pool and Dask of the same worker count side by side, the order
 reversed every other repeat) so a shared machine's drifting load falls on all of them
 alike. The clips' landmarks are tracked once beforehand (cached, as a batch rerun finds
@@ -91,10 +95,17 @@ def _executor(kind: str, n: int):
     """A started executor with ``n`` warm workers: the process pool or a Dask LocalCluster."""
     from tssw.batch import DaskExecutor, LocalPool, warm_up
 
-    if kind == "pool":
-        with LocalPool(n) as pool:
-            pool.start()
-            yield pool
+    if kind in ("pool", "1 core"):
+        every = os.sched_getaffinity(0)
+        if kind == "1 core":  # the pool's workers inherit the parent's affinity at start
+            os.sched_setaffinity(0, sorted(every)[:n])
+        try:
+            with LocalPool(n) as pool:
+                pool.start()
+                os.sched_setaffinity(0, every)  # the parent (the batch's loop) unpinned
+                yield pool
+        finally:
+            os.sched_setaffinity(0, every)
         return
     import dask
     from distributed import Client, LocalCluster
@@ -155,6 +166,8 @@ def run(args) -> dict:
         with open_video(str(c)) as r:
             frames += r.info.frame_count
     settings = [("pool", n) for n in counts]
+    if 1 in counts and hasattr(os, "sched_setaffinity") and len(os.sched_getaffinity(0)) > 1:
+        settings.append(("1 core", 1))  # one worker held to one core, as each of n workers
     if not args.no_dask:
         settings += [("dask", n) for n in counts]
     times: dict = {s: [] for s in settings}
@@ -162,7 +175,7 @@ def run(args) -> dict:
     parent: dict = {s: [] for s in settings}  # CPU of this process (the batch's parent)
     per_clip: dict = {s: [] for s in settings}  # seconds of each clip in its worker
     faults: dict = {s: [] for s in settings}  # minor page faults of the workers
-    order = sorted(settings, key=lambda s: (s[1], s[0] != "pool"))  # pool n, dask n, ...
+    order = sorted(settings, key=lambda s: (s[1], s[0] == "dask"))  # pool n, (1 core), dask n
     with tempfile.TemporaryDirectory(prefix="tssw-bench-batch-") as tmp:
         jobs = plan([str(c) for c in clips], tmp, look)
         # One executor alive at a time: an idle LocalCluster (its scheduler and nannies in
@@ -205,6 +218,15 @@ def run(args) -> dict:
             print(f"Dask / pool with {n} worker(s), run by run: "
                   + ", ".join(f"{x:.2f}x" for x in ratios)
                   + f" (median {np.median(ratios):.2f}x)")  # fmt: skip
+    pools = {r["workers"]: r for r in rows if r["executor"] == "pool"}
+    one_core = next((r for r in rows if r["executor"] == "1 core"), None)
+    if one_core is not None and 1 in pools:
+        lone = pools[1]["cpu_median"] / pools[1]["median"]
+        for n in sorted(k for k in pools if k > 1):
+            print(f"pool {n} workers vs 1: {pools[1]['median'] / pools[n]['median']:.2f}x "
+                  f"(the lone worker used {lone:.2f} cores: its decode and encode run on "
+                  f"threads of their own); vs 1 worker held to one core (the same threads "
+                  f"as each of {n}): {one_core['median'] / pools[n]['median']:.2f}x")  # fmt: skip
     print("targets: 2 workers >= 1.70x one; Dask time within 10% of the pool (vs pool <= 1.10x); "
           "Dask config " + ", ".join(f"{k} = {v}" for k, v in DASK_CONFIG.items()))  # fmt: skip
     print(
