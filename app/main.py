@@ -53,11 +53,14 @@ def main(argv: list[str] | None = None) -> int:
     app = QApplication.instance() or QApplication([sys.argv[0]])
     app.setOrganizationName("TSSW")
     app.setApplicationName("TSSW Studio")
+    from app.termination import ended_by_signals
+
     window = MainWindow(allow_gl=not args.no_gl)
     window.show()
     if not window.offer_recovery():
         window.open_path(args.path or str(SAMPLE))
-    return app.exec()
+    with ended_by_signals(app, window):  # SIGTERM, Ctrl-C: recovery kept, work stopped
+        return app.exec()
 
 
 if __name__ == "__main__":  # pragma: no cover

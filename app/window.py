@@ -8,6 +8,7 @@ import os
 import numpy as np
 from PySide6.QtCore import QByteArray, Qt, QTimer
 from PySide6.QtWidgets import (
+    QApplication,
     QDockWidget,
     QLabel,
     QMainWindow,
@@ -450,11 +451,38 @@ class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, Fa
         if not self.maybe_save("quitting"):
             event.ignore()
             return
+        self._stop_everything()
+        self.autosaver.close()  # a clean exit: nothing to recover
+        super().closeEvent(event)
+
+    def _stop_everything(self) -> None:
         s = files.settings()
         s.setValue("geometry", self.saveGeometry())
         s.setValue("window_state", self.saveState())
+        from app.workers.export import running_export
+        from app.workers.threads import wait_for
+
+        export = running_export(self)
+        if export is not None:  # its child stops at the next frame and removes its file
+            export.cancel.set()
+            wait_for(export.worker, 15_000)
         self.session.close()
         self.mode_panel.wait_thumbnails()
         self.render_queue.shutdown()
-        self.autosaver.close()  # a clean exit: nothing to recover
-        super().closeEvent(event)
+
+    def end_session(self, signum: int) -> None:
+        """Quit at once, asking nothing (SIGTERM, SIGINT, SIGHUP: :mod:`app.termination`):
+        unsaved changes are written to the recovery file now (the timer waits for a pause)
+        and kept for the next start; an export is cancelled, leaving no file. The event
+        loop ends with ``128 + signum``, as a process killed by the signal would."""
+        if getattr(self, "_ending", False):
+            return
+        self._ending = True
+        self.playback.pause()
+        self.autosave_now(background=False)
+        self._stop_everything()
+        if self.project.dirty and os.path.exists(self.autosaver.path):
+            self.autosaver.release()  # the next start offers it
+        else:
+            self.autosaver.close()
+        QApplication.instance().exit(128 + int(signum))

@@ -156,3 +156,44 @@ def test_quit_open_and_drop_ask_about_unsaved_work(qtbot, tmp_path, as_user):  #
     qtbot.waitUntil(lambda: not win.session.opening, timeout=60_000)
     assert os.path.samefile(win.project.info.path, other)
     assert not win.project.dirty and not win.isWindowModified()
+
+
+def test_sigterm_right_after_an_edit_keeps_it_for_recovery(qtbot, tmp_path, as_user):  # noqa: F811
+    """A logout or ``kill`` (SIGTERM) within the autosave's 3 s pause: the editor writes the
+    recovery file, releases its lock and exits 143 at once; the next start restores it."""
+    start, answers = as_user
+    clip = tmp_path / "clip.mpg"
+    shutil.copy(SAMPLE, clip)
+    env = dict(os.environ, QT_QPA_PLATFORM="offscreen", PYTHONPATH=ROOT)
+    log = tmp_path / "session.log"
+    with open(log, "w") as out:
+        proc = subprocess.Popen([sys.executable, "-m", "tests._crash_session", str(clip)],
+                                cwd=ROOT, env=env, stdout=out, stderr=subprocess.STDOUT)  # fmt: skip
+    try:
+        deadline = time.monotonic() + 120
+        while "EDITED" not in log.read_text() and proc.poll() is None:
+            assert time.monotonic() < deadline, log.read_text()
+            time.sleep(0.05)
+        assert "EDITED" in log.read_text(), log.read_text()
+        assert not _autosaves(tmp_path), "autosaved already: the test would prove nothing"
+        proc.send_signal(signal.SIGTERM)
+        code = proc.wait(30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(30)
+    text = log.read_text()
+    assert code == 128 + signal.SIGTERM, (code, text)
+    assert "leaked" not in text and "Traceback" not in text, text
+    (saved,) = _autosaves(tmp_path)
+    assert b"beauty" in saved.read_bytes()
+    assert not list(saved.parent.glob("*.lock")), "the lock file was left behind"
+
+    answers.answers["Recover"] = YES
+    win = start([])
+    p = win.project
+    qtbot.waitUntil(lambda: p.info is not None and p.mode == "beauty", timeout=60_000)
+    assert os.path.samefile(p.info.path, clip)
+    assert p.mode_params["beauty"]["strength"] == 0.35 and p.alpha == 2.5
+    assert (p.in_point, p.out_point, p.current_frame) == (5, 60, 30)
+    assert set(p.landmark_edits) == {10}

@@ -128,6 +128,13 @@ class Autosave:
     def close(self) -> None:
         """A clean exit: remove the file and release the lock."""
         self.clear()
+        self.release()
+
+    def release(self) -> None:
+        """Release the lock and keep the file (an exit asked by a signal: the next start
+        offers it, as after a crash)."""
+        with contextlib.suppress(TsswError, OSError):
+            self.flush()
         if self._lock is not None:
             self._lock.close()
             self._lock = None

@@ -19,7 +19,7 @@ import time
 from tssw.errors import Cancelled, TsswError
 
 
-def _child(job: dict, messages, cancel) -> None:
+def _child(job: dict, messages, cancel, parent: int) -> None:
     """The child's body: ``render`` with the editor's landmark sequence and settings."""
     # Well below the editor: its 3 busy threads (and x264's) would otherwise take turns
     # with the GUI thread on the cores; the render-ahead thread sits at the same level.
@@ -28,11 +28,15 @@ def _child(job: dict, messages, cancel) -> None:
     except (AttributeError, OSError):
         pass
     from app.workers.engine import mode_kwargs, spec_sequence
+    from tssw.outputs import handle_signals
     from tssw.pipeline import render
 
+    handle_signals()  # a SIGTERM stops the render as a cancel does: no file left
     last = [0.0]
 
     def progress(done: int, total: int) -> None:
+        if os.getppid() != parent:  # the editor died (kill -9): nobody waits for this file
+            cancel.set()
         now = time.perf_counter()
         if done == total or now - last[0] >= 0.1:  # 10 messages a second at most
             last[0] = now
@@ -54,6 +58,8 @@ def _child(job: dict, messages, cancel) -> None:
         messages.put(("done", stats))
     except Cancelled as exc:
         messages.put(("cancelled", str(exc)))
+    except KeyboardInterrupt:  # SIGTERM (tssw.outputs.Terminated) or Ctrl-C: file removed
+        messages.put(("cancelled", "export stopped by a signal; nothing was written"))
     except (TsswError, ValueError, OSError) as exc:
         messages.put(("error", str(exc)))
     except Exception as exc:  # an unexpected failure still reaches the user as one line
@@ -66,7 +72,8 @@ def run_export(job: dict, progress, cancel) -> dict:
     thread; when ``cancel`` (an Event) is set the child stops and Cancelled is raised."""
     ctx = mp.get_context("spawn")  # no fork of a Qt process
     messages, child_cancel = ctx.Queue(), ctx.Event()
-    proc = ctx.Process(target=_child, args=(job, messages, child_cancel), daemon=True)
+    proc = ctx.Process(target=_child, args=(job, messages, child_cancel, os.getpid()),
+                       daemon=True)  # fmt: skip
     proc.start()
     try:
         while True:
