@@ -456,6 +456,9 @@ class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, Fa
         super().closeEvent(event)
 
     def _stop_everything(self) -> None:
+        # Closing: what the work says as it stops (an export's "cancelled") goes to the
+        # status bar, never a modal box, which would hold the exit until someone answers.
+        self.quiet = True
         s = files.settings()
         s.setValue("geometry", self.saveGeometry())
         s.setValue("window_state", self.saveState())

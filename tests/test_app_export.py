@@ -112,3 +112,26 @@ def test_finished_dialog_opens_the_folder(qtbot, window, tmp_path):  # noqa: F81
     finally:
         QDesktopServices.unsetUrlHandler("file")
         win.quiet = True
+
+
+def test_a_sigterm_to_the_exports_process_cancels_it_leaving_nothing(qtbot, window, tmp_path):  # noqa: F811
+    # a logout signals every process of the session, the export's child among them
+    import multiprocessing
+    import signal
+    import time
+
+    from app.workers.export import start_export
+
+    win = window
+    open_sample(qtbot, win)
+    out = tmp_path / "stopped.mp4"
+    job = start_export(win, str(out), (0, win.project.frame_count))
+    deadline = time.monotonic() + 60
+    while not any(p.name.endswith(".part") for p in tmp_path.iterdir()):  # rendering
+        assert time.monotonic() < deadline and not job.ended, "the export never started"
+        qtbot.wait(5)
+    (child,) = [p for p in multiprocessing.active_children() if p.name == "tssw-export"]
+    with qtbot.waitSignal(job.finished, timeout=60_000) as blocker:
+        os.kill(child.pid, signal.SIGTERM)
+    assert blocker.args == [False, "export cancelled; nothing was written"]
+    assert not any(tmp_path.iterdir())

@@ -73,7 +73,7 @@ def run_export(job: dict, progress, cancel) -> dict:
     ctx = mp.get_context("spawn")  # no fork of a Qt process
     messages, child_cancel = ctx.Queue(), ctx.Event()
     proc = ctx.Process(target=_child, args=(job, messages, child_cancel, os.getpid()),
-                       daemon=True)  # fmt: skip
+                       daemon=True, name="tssw-export")  # fmt: skip
     proc.start()
     try:
         while True:
