@@ -13,16 +13,20 @@ be no one to answer it.
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
 import socket
+import threading
 
+#: After the signal the editor exits within this many seconds, whatever still runs.
+END_WITHIN_S = 20.0
 SIGNALS = tuple(getattr(signal, n) for n in ("SIGTERM", "SIGINT", "SIGHUP") if hasattr(signal, n))
 
 
 @contextlib.contextmanager
 def ended_by_signals(app, window):
     """While the block runs (the event loop), a signal of :data:`SIGNALS` makes
-    ``window.end_session(signum)`` run on the GUI thread; the previous handlers and wakeup
+    :func:`end_session` run on the GUI thread; the previous handlers and wakeup
     descriptor are put back after it."""
     from PySide6.QtCore import QSocketNotifier
 
@@ -45,7 +49,7 @@ def ended_by_signals(app, window):
             return
         numbers = [b for b in got if b in SIGNALS]
         if numbers:
-            window.end_session(numbers[0])
+            end_session(window, numbers[0])
 
     notifier = QSocketNotifier(reader.fileno(), QSocketNotifier.Type.Read, app)
     notifier.activated.connect(wake)
@@ -58,3 +62,27 @@ def ended_by_signals(app, window):
             signal.signal(s, handler)
         reader.close()
         writer.close()
+
+
+def end_session(window, signum: int) -> None:
+    """Quit ``window``'s editor at once, asking nothing: unsaved changes are written to
+    the recovery file now (the autosave timer waits for a pause) and kept for the next
+    start; an export is cancelled, leaving no file. The event loop ends with
+    ``128 + signum``, as a process killed by the signal would."""
+    from PySide6.QtWidgets import QApplication
+
+    if getattr(window, "_ending", False):
+        return
+    window._ending = True
+    # a stop that hangs (a worker deaf to its cancel) must not keep a logout waiting
+    guard = threading.Timer(END_WITHIN_S, os._exit, (128 + int(signum),))
+    guard.daemon = True
+    guard.start()
+    window.playback.pause()
+    window.autosave_now(background=False)
+    window.stop_everything()
+    if window.project.dirty and os.path.exists(window.autosaver.path):
+        window.autosaver.release()  # the next start offers it
+    else:
+        window.autosaver.close()
+    QApplication.instance().exit(128 + int(signum))

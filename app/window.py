@@ -8,7 +8,6 @@ import os
 import numpy as np
 from PySide6.QtCore import QByteArray, Qt, QTimer
 from PySide6.QtWidgets import (
-    QApplication,
     QDockWidget,
     QLabel,
     QMainWindow,
@@ -451,11 +450,12 @@ class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, Fa
         if not self.maybe_save("quitting"):
             event.ignore()
             return
-        self._stop_everything()
+        self.stop_everything()
         self.autosaver.close()  # a clean exit: nothing to recover
         super().closeEvent(event)
 
-    def _stop_everything(self) -> None:
+    def stop_everything(self) -> None:
+        """Save the layout and stop every worker, the export and the render queue (on quit)."""
         # Closing: what the work says as it stops (an export's "cancelled") goes to the
         # status bar, never a modal box, which would hold the exit until someone answers.
         self.quiet = True
@@ -472,20 +472,3 @@ class MainWindow(FileActions, QueueActions, PlaybackWiring, TransportActions, Fa
         self.session.close()
         self.mode_panel.wait_thumbnails()
         self.render_queue.shutdown()
-
-    def end_session(self, signum: int) -> None:
-        """Quit at once, asking nothing (SIGTERM, SIGINT, SIGHUP: :mod:`app.termination`):
-        unsaved changes are written to the recovery file now (the timer waits for a pause)
-        and kept for the next start; an export is cancelled, leaving no file. The event
-        loop ends with ``128 + signum``, as a process killed by the signal would."""
-        if getattr(self, "_ending", False):
-            return
-        self._ending = True
-        self.playback.pause()
-        self.autosave_now(background=False)
-        self._stop_everything()
-        if self.project.dirty and os.path.exists(self.autosaver.path):
-            self.autosaver.release()  # the next start offers it
-        else:
-            self.autosaver.close()
-        QApplication.instance().exit(128 + int(signum))
