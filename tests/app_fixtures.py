@@ -36,8 +36,13 @@ def no_dangling_threads(qapp):
 
 
 @pytest.fixture
-def isolated_settings(tmp_path, qapp):
+def isolated_settings(tmp_path, qapp, monkeypatch, tmp_path_factory):
+    """Settings, and the landmark cache (the editor keeps whole analyses there), of this
+    test alone: every test's first open analyses its clip. The cache is not in
+    ``tmp_path``, which tests expect to hold only what they wrote."""
     from PySide6.QtCore import QSettings, QStandardPaths
+
+    monkeypatch.setenv("TSSW_CACHE", str(tmp_path_factory.mktemp("cache")))
 
     qapp.setOrganizationName("TSSW-test")
     qapp.setApplicationName("TSSW Studio test")
@@ -175,6 +180,7 @@ def as_user(qapp, tmp_path, monkeypatch, no_dangling_threads):
     for var, sub in (("XDG_DATA_HOME", "data"), ("XDG_CONFIG_HOME", "config")):
         (tmp_path / sub).mkdir(exist_ok=True)
         monkeypatch.setenv(var, str(tmp_path / sub))
+    monkeypatch.setenv("TSSW_CACHE", str(tmp_path / "cache"))  # analyses of this test alone
     QStandardPaths.setTestModeEnabled(False)
     QSettings.setPath(QSettings.Format.IniFormat, QSettings.Scope.UserScope,
                       str(tmp_path / "config"))  # fmt: skip

@@ -18,16 +18,24 @@ def _points(items) -> np.ndarray:
     return np.concatenate([c[2] for c in chunks])
 
 
-def test_analysis_process_matches_cancels_and_reports_errors(tmp_path):
+def _fresh_cache(monkeypatch, folder) -> None:
+    """An empty cache for the next analysis (a finished one is kept and replayed)."""
+    monkeypatch.setenv("TSSW_CACHE", str(folder))
+
+
+def test_analysis_process_matches_cancels_and_reports_errors(tmp_path, monkeypatch):
     from app.workers import analysis, analysis_process
     from tssw.errors import TsswError
 
+    _fresh_cache(monkeypatch, tmp_path / "c1")
     items = list(analysis_process.AnalysisJob(str(SAMPLE)).messages())
+    _fresh_cache(monkeypatch, tmp_path / "c2")
     want = list(analysis.landmark_analysis(str(SAMPLE)))
     assert [i[0] for i in items] == [i[0] for i in want]
     assert np.array_equal(_points(items), _points(want), equal_nan=True)
     assert [i[1] for i in items if i[0] == "thumb"] == [i[1] for i in want if i[0] == "thumb"]
 
+    _fresh_cache(monkeypatch, tmp_path / "c3")
     job = analysis_process.AnalysisJob(str(SAMPLE))
     messages = job.messages()
     assert next(messages)[0] in ("thumb", "points")
@@ -47,9 +55,11 @@ def test_analysis_process_matches_cancels_and_reports_errors(tmp_path):
     assert analysis_process._get().alive()
 
 
-def test_a_dead_analysis_process_is_an_error_and_the_next_one_starts():
+def test_a_dead_analysis_process_is_an_error_and_the_next_one_starts(tmp_path, monkeypatch):
     from app.workers import analysis_process
     from tssw.errors import TsswError
+
+    _fresh_cache(monkeypatch, tmp_path / "cache")
 
     job = analysis_process.AnalysisJob(str(SAMPLE))
     messages = job.messages()

@@ -105,11 +105,20 @@ def landmark_analysis(path: str, thumb_every: int | None = None, track: int | No
     """
     import cv2
 
+    from app.workers import analysis_cache
     from tssw.landmarks import FaceTracker
 
     reader, info = open_clip(path)
     n = info.frame_count
     every = thumb_every or max(1, n // 60)
+    key = analysis_cache.clip_key(path) if n > 1 else None  # a still is quick to detect
+    entry = analysis_cache.entry_path(key, n, every, track) if key else None
+    cached = analysis_cache.load(entry, key, n) if entry is not None else None
+    if cached is not None:  # the clip was analysed before: its messages again, at once
+        reader.close()
+        yield from analysis_cache.replay(cached, n)
+        return
+    sent_thumbs, sent_points = [], []  # kept for the cache when the analysis ends
     scale = THUMB_HEIGHT / info.height
     # A still photo is a one-frame clip: detect with upsampling, as the makeup template is.
     detector = still_detector() if n == 1 else shared_detector()
@@ -127,13 +136,16 @@ def landmark_analysis(path: str, thumb_every: int | None = None, track: int | No
     pts, conf, faces, pconf, cuts, start = [], [], [], [], [], 0
 
     def chunk():
-        return ("points", start, np.array(pts), np.array(conf), faces,
-                np.array(pconf).reshape(-1, 68), cuts)  # fmt: skip
+        message = ("points", start, np.array(pts), np.array(conf), faces,
+                   np.array(pconf).reshape(-1, 68), cuts)  # fmt: skip
+        sent_points.append(message)
+        return message
 
     try:
         for res in tracker.track(frames(), total=n):
             while thumbs:
                 t, img = thumbs.pop(0)
+                sent_thumbs.append((t, img))
                 yield ("thumb", t, img)
             pts.append(res.points)
             conf.append(res.confidence)
@@ -151,6 +163,8 @@ def landmark_analysis(path: str, thumb_every: int | None = None, track: int | No
             yield chunk()
     finally:
         reader.close()
+    if entry is not None:  # not when closed (cancelled): only a whole analysis is kept
+        analysis_cache.store(entry, key, n, sent_thumbs, sent_points)
 
 
 def retrack(path: str, k: int, stop: int, points: np.ndarray, fps: float):

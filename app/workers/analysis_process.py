@@ -60,7 +60,8 @@ def _child(requests, results, parent: int) -> None:
         request = pending.pop(0)
         if request is None:
             return
-        _, job, path, thumb_every, track = request
+        _, job, path, thumb_every, track, cache = request
+        os.environ["TSSW_CACHE"] = cache  # app.workers.analysis_cache follows the editor's
         if job in cancelled:
             results.put((job, ("end",)))
             continue
@@ -117,7 +118,10 @@ class _Server:
         job, inbox = next(self._ids), queue.Queue()
         with self._lock:
             self._inboxes[job] = inbox
-        self.requests.put(("run", job, str(path), thumb_every, track))
+        from tssw.landmarks.cache import cache_dir
+
+        # the editor's cache folder now (the child was started with the environment then)
+        self.requests.put(("run", job, str(path), thumb_every, track, str(cache_dir())))
         return job, inbox
 
     def cancel(self, job: int) -> None:

@@ -94,7 +94,9 @@ def entries() -> list[Path]:
     folder = cache_dir()
     if not folder.is_dir():
         return []
-    return sorted(p for p in folder.iterdir() if p.suffix == ".json" and p.is_file())
+    # the editor's whole analyses (app.workers.analysis_cache) share the folder and key
+    return sorted(p for p in folder.iterdir()
+                  if p.name.endswith((".json", ".analysis.npz")) and p.is_file())  # fmt: skip
 
 
 def clear() -> tuple[int, int]:
