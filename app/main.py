@@ -59,6 +59,10 @@ def main(argv: list[str] | None = None) -> int:
     window.show()
     if not window.offer_recovery():
         window.open_path(args.path or str(SAMPLE))
+    from app.workers import analysis_process
+
+    # the analysis child ends with the event loop, its queues freed (no "leaked semaphore")
+    app.aboutToQuit.connect(analysis_process.stop)
     with ended_by_signals(app, window):  # SIGTERM, Ctrl-C: recovery kept, work stopped
         return app.exec()
 

@@ -136,6 +136,27 @@ def start() -> None:
     _get()
 
 
+def stop(timeout: float = 5.0) -> None:
+    """End the child (the editor quits) and free its queues; the next job starts another.
+
+    Left to the interpreter's exit, the queues' six semaphores outlived the process and
+    Python's resource tracker warned of them as leaked."""
+    global _server
+    with _lock:
+        server, _server = _server, None
+    if server is None:
+        return
+    if server.alive():
+        server.requests.put(("quit",))
+        server.proc.join(timeout)
+        if server.proc.is_alive():
+            server.proc.kill()
+            server.proc.join()
+    for q in (server.requests, server.results):
+        q.close()
+        q.join_thread()
+
+
 def _get() -> _Server:
     global _server
     with _lock:
