@@ -114,3 +114,28 @@ def test_new_slider_value_previews_fast_then_exact():
     finally:
         computer.close()
         fresh.close()
+
+
+def test_a_prepared_track_is_kept_by_content_for_every_consumer():
+    # a slider's new spec leaves the track as it was: the smoothing is not done again
+    import dataclasses
+    from types import SimpleNamespace
+
+    from app.workers.engine import PreviewSpec
+    from app.workers.track import track_clip
+    from tssw.pipeline import DEFAULT_METHOD, clip_landmarks
+
+    points = clip_landmarks(SAMPLE).points.copy()
+    points.setflags(write=False)
+    info = SimpleNamespace(path="", width=360, height=288, frame_count=len(points), fps=25.0)
+    spec = PreviewSpec("expression", (("c", 1.3),), 0.8, 5.0, DEFAULT_METHOD, points, {},
+                       version=1, track=_track(points))  # fmt: skip
+    clip, report = track_clip(spec, info)
+    slider = dataclasses.replace(spec, mode_params=(("c", 1.9),), version=2)
+    again, report2 = track_clip(slider, info)
+    assert again is clip and report2 == report and report2 is not report
+    assert not clip.points.flags.writeable  # shared by threads: read-only
+    moved = points.copy()
+    moved[10, 30] += 2.0  # a hand edit changes the track: prepared anew
+    other, _ = track_clip(dataclasses.replace(spec, points=moved, version=3), info)
+    assert other is not clip and not np.array_equal(other.points, clip.points, equal_nan=True)

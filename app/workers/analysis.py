@@ -214,11 +214,15 @@ def warp_analysis(spec, size: tuple[int, int], fps: float, level: int = 6, pause
     while pause is not None and pause():  # before the set-up (a pass over the clip)
         time.sleep(0.05)
         yield ("paused",)
+    # a beat between the set-up's steps (seconds each on a long clip): a quit, a new clip or
+    # a changed parameter stops the worker there instead of after the whole set-up
     clip = method_clip(spec, size, fps)
+    yield ("paused",)
     mode = make_mode(spec.mode, dict(spec.mode_params))
     if not isinstance(mode, GeometricMode):
         return
     mode.prepare(clip)
+    yield ("paused",)
     h, w = size
     warper = new_warper(spec, size, level)
     has_face = clip.has_face()

@@ -12,6 +12,9 @@ the export's child process).
 
 from __future__ import annotations
 
+import hashlib
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -99,12 +102,68 @@ def track_sequence(info, spec, *, identify: bool = False):
     )
 
 
+#: Prepared clips kept (:func:`track_clip`), the most recently used last.
+MEMO_SIZE = 4
+_memo: OrderedDict = OrderedDict()
+_inflight: dict = {}  # key -> Event set when the thread preparing it is done
+_memo_lock = threading.Lock()
+
+
+def _track_key(spec, info) -> bytes:
+    """A digest of everything :func:`track_clip`'s result depends on."""
+    h = hashlib.blake2b(digest_size=20)
+    track = spec_track(spec)
+    weight = spec.edit_weight(len(spec.points))
+    for a in (spec.points, track.confidence, track.point_confidence, track.corrected, weight):
+        a = np.ascontiguousarray(np.zeros(0) if a is None else a)
+        h.update(f"{a.dtype}{a.shape}".encode())
+        h.update(a.tobytes())
+    anchors = sorted((int(k), np.asarray(v, np.float64).tobytes())
+                     for k, v in dict(spec.forehead_anchors or {}).items())  # fmt: skip
+    h.update(repr((anchors, track.cuts, spec.method, int(info.height), int(info.width),
+                   float(info.fps))).encode())  # fmt: skip
+    return h.digest()
+
+
 def track_clip(spec, info) -> tuple:
     """``(Clip, report)``: the clip the spec's method renders (``tssw.pipeline.prepare_clip``
     on :func:`track_sequence`, the keyframes' weight multiplied in) and the track report
-    (frames detected, bridged, faded, lost)."""
+    (frames detected, bridged, faded, lost).
+
+    The preview, the render cache's thread and the curves' warp analysis each ask for it
+    after every change of the spec, most of them (a slider, a mode) leaving the track as it
+    was: the last :data:`MEMO_SIZE` results are kept by content (their arrays read-only),
+    since smoothing a 4,800-frame track takes a second or more each time, and a quit
+    waited for the render cache's thread to finish one."""
     from tssw.pipeline import prepare_clip, weighted_clip
 
-    seq = track_sequence(info, spec)
-    clip, report = prepare_clip(seq, (info.height, info.width), float(info.fps), spec.method)
-    return weighted_clip(clip, spec.edit_weight(len(spec.points))), report
+    key = _track_key(spec, info)
+    while True:  # a hit, or this thread prepares it (a failed owner leaves it to the next)
+        with _memo_lock:
+            if key in _memo:
+                _memo.move_to_end(key)
+                clip, report = _memo[key]
+                return clip, dict(report)
+            busy = _inflight.get(key)  # another thread prepares this very track: wait
+            if busy is None:
+                busy = _inflight[key] = threading.Event()
+                break
+        busy.wait()
+    try:
+        seq = track_sequence(info, spec)
+        clip, report = prepare_clip(seq, (info.height, info.width), float(info.fps),
+                                    spec.method)  # fmt: skip
+        clip = weighted_clip(clip, spec.edit_weight(len(spec.points)))
+        for a in (clip.points, clip.forehead, clip.weight):
+            if isinstance(a, np.ndarray):
+                a.setflags(write=False)
+        with _memo_lock:
+            _memo[key] = (clip, report)
+            while len(_memo) > MEMO_SIZE:
+                _memo.popitem(last=False)
+    finally:
+        with _memo_lock:
+            if _inflight.get(key) is busy:
+                del _inflight[key]
+        busy.set()
+    return clip, dict(report)
