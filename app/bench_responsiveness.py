@@ -307,6 +307,9 @@ def main(argv=None) -> int:
                         help="only the long-GOP clip's figures")  # fmt: skip
     args = parser.parse_args(argv)
     os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
+    # An empty landmark cache: the editor replays an analysis it finished before
+    # (app.workers.analysis_cache), and the figures "during the analysis" need a real one.
+    os.environ["TSSW_CACHE"] = tempfile.mkdtemp(prefix="tssw-bench-responsiveness-")
     from PySide6.QtWidgets import QApplication
 
     from app.window import MainWindow
