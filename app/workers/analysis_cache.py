@@ -5,7 +5,7 @@ editor (every frame's followed face with its confidences, every face the tracker
 shot cuts and the timeline's thumbnails) in one ``.npz`` beside the engine's landmark
 cache (:mod:`tssw.landmarks.cache`: the same folder, key and tracker version, so ``tssw
 cache clear`` empties both). Opening the clip again replays those messages in a fraction
-of a second instead of tracking again (a 4,800-frame clip took 90 s here). An entry is
+of a second instead of tracking again (a 4,800-frame clip: 101 s, then 0.02 s). An entry is
 used only when it loads whole and matches the clip's content, frame count, tracker
 version and the analysis' settings (followed track, thumbnail spacing); anything else is
 deleted and the clip analysed again. The file is written under a temporary name and
@@ -44,6 +44,15 @@ def clip_key(path: str) -> str | None:
 
 def store(entry: Path, key: str, n: int, thumbs: list, points: list) -> None:
     """Save a whole analysis: ``thumbs`` [(t, image)], ``points`` the "points" messages."""
+    if not points:
+        return
+    try:
+        _store(entry, key, n, thumbs, points)
+    except (ValueError, TypeError):  # messages of an unexpected shape: simply not kept
+        pass
+
+
+def _store(entry: Path, key: str, n: int, thumbs: list, points: list) -> None:
     from tssw.landmarks.cache import TRACK_VERSION
     from tssw.outputs import commit, discard, temp_path
 

@@ -31,6 +31,8 @@ X264_PRESETS = (
     "medium", "slow", "slower", "veryslow", "placebo",
 )  # fmt: skip
 _STOP = object()
+#: How long an abort waits for the encoder thread before leaving it (a daemon) behind.
+ABORT_WAIT_S = 10.0
 
 
 _FULL = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
@@ -116,6 +118,7 @@ class VideoWriter:
         self.frames_written = 0
         self._error: BaseException | None = None
         self._closed = False
+        self._aborting = False
         try:
             self._container = av.open(self.temp_path, "w", format="mp4")
         except (av.error.FFmpegError, OSError) as exc:
@@ -222,7 +225,12 @@ class VideoWriter:
 
     def _worker(self) -> None:
         while True:
-            item = self._queue.get()
+            try:
+                item = self._queue.get(timeout=0.2)
+            except queue.Empty:
+                if self._aborting:
+                    return
+                continue
             if item is _STOP:
                 return
             if self._error is not None:
@@ -280,7 +288,15 @@ class VideoWriter:
         self._closed = True
         if self._thread is not None:
             self._error = self._error or VideoError("aborted")  # worker drains the queue
-            self._stop_worker()
+            # ... and leaves when it is empty: abort never puts into the queue, so a Ctrl-C
+            # or SIGTERM raised in this thread inside the queue's own code cannot leave it
+            # waiting there for ever; a worker still busy after 10 s is left behind.
+            self._aborting = True
+            self._thread.join(ABORT_WAIT_S)
+            if self._thread.is_alive():
+                outputs.discard(self.temp_path)  # the container is still in the worker's use
+                return
+            self._thread = None
         self._discard()
 
     def _discard(self) -> None:
