@@ -27,8 +27,9 @@ def _autosaves(tmp_path):
     return sorted(folder.glob("*.tssw.json")) if folder.exists() else []
 
 
-def _crash_after_editing(tmp_path, clip) -> None:
-    """Run a user's session in a subprocess, wait for its autosave, kill -9 it."""
+def _edited_session(tmp_path, clip):
+    """A user's session in a subprocess (``tests._crash_session``), once it has edited:
+    ``(process, log path)``."""
     env = dict(os.environ, QT_QPA_PLATFORM="offscreen", PYTHONPATH=ROOT)
     log = tmp_path / "session.log"
     with open(log, "w") as out:
@@ -38,8 +39,19 @@ def _crash_after_editing(tmp_path, clip) -> None:
         deadline = time.monotonic() + 120
         while "EDITED" not in log.read_text() and proc.poll() is None:
             assert time.monotonic() < deadline, log.read_text()
-            time.sleep(0.1)
+            time.sleep(0.05)
         assert "EDITED" in log.read_text(), log.read_text()
+    except BaseException:
+        proc.kill()
+        proc.wait(30)
+        raise
+    return proc, log
+
+
+def _crash_after_editing(tmp_path, clip) -> None:
+    """Run a user's session in a subprocess, wait for its autosave, kill -9 it."""
+    proc, log = _edited_session(tmp_path, clip)
+    try:
         edited = time.monotonic()
         # The autosave follows a few seconds after the last change, not a minute later.
         while time.monotonic() - edited < 15:
@@ -164,17 +176,8 @@ def test_sigterm_right_after_an_edit_keeps_it_for_recovery(qtbot, tmp_path, as_u
     start, answers = as_user
     clip = tmp_path / "clip.mpg"
     shutil.copy(SAMPLE, clip)
-    env = dict(os.environ, QT_QPA_PLATFORM="offscreen", PYTHONPATH=ROOT)
-    log = tmp_path / "session.log"
-    with open(log, "w") as out:
-        proc = subprocess.Popen([sys.executable, "-m", "tests._crash_session", str(clip)],
-                                cwd=ROOT, env=env, stdout=out, stderr=subprocess.STDOUT)  # fmt: skip
+    proc, log = _edited_session(tmp_path, clip)
     try:
-        deadline = time.monotonic() + 120
-        while "EDITED" not in log.read_text() and proc.poll() is None:
-            assert time.monotonic() < deadline, log.read_text()
-            time.sleep(0.05)
-        assert "EDITED" in log.read_text(), log.read_text()
         assert not _autosaves(tmp_path), "autosaved already: the test would prove nothing"
         proc.send_signal(signal.SIGTERM)
         code = proc.wait(30)
