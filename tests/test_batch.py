@@ -401,3 +401,20 @@ def test_pool_workers_share_the_cores_among_the_clips_that_run_at_once(clips, tm
     # two at once: half the cores each, one codec thread each on a 2-core machine
     for c in two["clips"]:
         assert c["threads"] == {"opencv": cores // 2, "codecs": cores // 2}
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity") or len(os.sched_getaffinity(0)) < 2,
+                    reason="needs 2 CPUs and affinity")  # fmt: skip
+def test_a_pool_counts_the_cpus_the_process_may_run_on():
+    # taskset, a container's or a render farm's cpuset: not every core of the machine
+    from tssw.batch_executors import LocalPool, usable_cores
+
+    every = os.sched_getaffinity(0)
+    try:
+        os.sched_setaffinity(0, {min(every)})
+        assert usable_cores() == 1
+        pool = LocalPool()
+        assert (pool.workers, pool.cv_threads) == (1, 1)
+    finally:
+        os.sched_setaffinity(0, every)
+    assert usable_cores() == len(every) and LocalPool().workers == len(every)
