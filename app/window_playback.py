@@ -19,6 +19,7 @@ class PlaybackWiring:
     def _wire_playback(self) -> None:
         s, pb = self.session, self.playback
         self.proxy_label = QLabel("")
+        self.proxy_label.setContentsMargins(14, 0, 0, 0)  # apart from the playback text
         self.statusBar().addPermanentWidget(self.proxy_label)
         self.proxy_label.hide()
         s.proxy_status.connect(self._proxy_status)
