@@ -33,6 +33,18 @@ def ba_level(grid: LatticeGrid, points: np.ndarray, values: np.ndarray) -> np.nd
     -------
     ndarray, shape (m, n) or (C, m, n)
     """
+    return ba_step(grid, points, values)[0]
+
+
+def ba_step(grid: LatticeGrid, points: np.ndarray, values: np.ndarray):
+    """:func:`ba_level` and what its lattice leaves at the points, from one set of weights.
+
+    Returns
+    -------
+    phi : ndarray, shape (m, n) or (C, m, n)
+    residual : ndarray, shape of ``values``
+        ``values`` minus the level's surface at the points.
+    """
     nodes, w = grid.weight_entries(points)
     z = np.asarray(values, dtype=float)
     w2 = w * w
@@ -44,10 +56,13 @@ def ba_level(grid: LatticeGrid, points: np.ndarray, values: np.ndarray) -> np.nd
     safe = np.where(den > 0, den, 1.0)
     cols = z[:, None] if z.ndim == 1 else z
     phi = np.empty((cols.shape[1], m * n))
+    fit = np.empty_like(cols)
     for c in range(cols.shape[1]):
         num = np.bincount(flat, (share * cols[:, c : c + 1]).ravel(), minlength=m * n)
         phi[c] = np.where(den > 0, num / safe, 0.0)
-    return phi.reshape(m, n) if z.ndim == 1 else phi.reshape(-1, m, n)
+        fit[:, c] = (phi[c][nodes] * w).sum(axis=1)
+    residual = (cols - fit).reshape(z.shape)
+    return (phi.reshape(m, n) if z.ndim == 1 else phi.reshape(-1, m, n)), residual
 
 
 def mba(
@@ -93,8 +108,7 @@ def mba(
     history = []
     for level in range(start_level, grid.level + 1):
         g = LatticeGrid(grid.height, grid.width, level)
-        phi = ba_level(g, pts, residual)
-        residual = residual - g.evaluate(phi, pts)
+        phi, residual = ba_step(g, pts, residual)
         psi = phi if psi is None else g.coarser().refine(psi) + phi
         history.append(float(np.sqrt(np.mean(residual**2))))
     return (psi, history) if return_residuals else psi

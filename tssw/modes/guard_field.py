@@ -1,16 +1,17 @@
 """The fold guard's field check: the minimum Jacobian determinant of a frame's MBA field.
 
 :func:`field_min_det` fits the multilevel B-spline field taking the targets ``P`` to the
-source points ``S`` (ring pinned, :func:`mba_levels`, the warper's fit written with
-``np.bincount``) and samples its determinant every few pixels; :func:`jacobian_det` is the
-determinant of a dense ``(2, H, W)`` field. Used by :mod:`tssw.modes.guard`.
+source points ``S`` (ring pinned, :func:`mba_levels`: the warper's fit, level by level)
+and samples its determinant every few pixels; :func:`jacobian_det` is the determinant of a
+dense ``(2, H, W)`` field. Used by :mod:`tssw.modes.guard`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from tssw.lattice import bspline_basis
+from tssw.lattice import LatticeGrid, bspline_basis
+from tssw.mba import ba_step
 from tssw.region import face_region
 
 #: Lattice level of the field check (the warper's default).
@@ -33,33 +34,17 @@ def _dense_basis(coord: np.ndarray, spacing: float, nodes: int) -> np.ndarray:
 def mba_levels(size, points: np.ndarray, values: np.ndarray, start: int, level: int = LEVEL):
     """Multilevel B-spline approximation as a list of (spacing, lattice (2, m, n)) levels.
 
-    The same fit as :func:`tssw.mba.mba` (each level's BA on the previous levels'
-    residuals; the sum of the levels' surfaces equals ``mba``'s refined lattice), written
-    with ``np.bincount`` instead of sparse matrices: the guard runs it on every edited
-    frame, where the sparse version cost ~7 ms at 720p.
+    The same fit as :func:`tssw.mba.mba` (each level's BA, :func:`tssw.mba.ba_step`, on the
+    previous levels' residuals; the sum of the levels' surfaces equals ``mba``'s refined
+    lattice), kept level by level: the check samples each level's surface on its own grid.
     """
     H, W = size
-    res = np.asarray(values, dtype=np.float64).copy()
+    res = np.asarray(values, dtype=np.float64)
     levels = []
     for lv in range(start, level + 1):
-        s = min(H, W) / 2**lv
-        m, n = int(np.ceil((H - 1) / s)) + 3, int(np.ceil((W - 1) / s)) + 3
-        i, by = _cells(points[:, 1], s, m)
-        j, bx = _cells(points[:, 0], s, n)
-        w = (by[:, :, None] * bx[:, None, :]).reshape(len(points), 16)
-        idx = (i[:, None] + np.arange(4))[:, :, None] * n + (j[:, None] + np.arange(4))[:, None, :]
-        idx = idx.reshape(len(points), 16)
-        w2 = w * w
-        sw2 = w2.sum(axis=1)
-        den = np.bincount(idx.ravel(), w2.ravel(), minlength=m * n)
-        lat = np.zeros((2, m * n))
-        safe = np.where(den > 0, den, 1.0)
-        for k in range(2):
-            num = np.bincount(idx.ravel(), (w2 * w * (res[:, k] / sw2)[:, None]).ravel(),
-                              minlength=m * n)  # fmt: skip
-            lat[k] = np.where(den > 0, num / safe, 0.0)
-            res[:, k] -= (w * lat[k][idx]).sum(axis=1)
-        levels.append((s, lat.reshape(2, m, n)))
+        g = LatticeGrid(H, W, lv)
+        lat, res = ba_step(g, points, res)
+        levels.append((g.spacing, lat))
     return levels
 
 
